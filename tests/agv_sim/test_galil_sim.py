@@ -2,8 +2,12 @@ from __future__ import annotations
 
 import pytest
 
+from agv_motion.kinematics import DiffDriveKinematics, Limits
+from agv_motion.servo import ServoConfig
 from agv_sim.galil_sim import GalilController
+from agv_sim.sim import SimConfig, Simulation
 from agv_sim.step_response import run_step, step_metrics
+from agv_sim.world import world_from_dict
 
 
 def test_commands_reply_with_galil_framing() -> None:
@@ -60,7 +64,7 @@ def test_wheel_step_response_settles_with_the_driver_gains() -> None:
     m = step_metrics(t, left, target)
     assert m.overshoot_pct < 5.0
     assert m.settling_time_s < 1.5
-    assert 0.4 < m.rise_time_s < 0.8  # the 6 rad/s^2 profile takes 0.58 s from 10 % to 90 %
+    assert 0.7 < m.rise_time_s < 1.1  # the 4 rad/s^2 profile takes 0.87 s from 10 % to 90 %
     assert right[-1] == pytest.approx(target, rel=0.01)
     assert abs(m.final - target) / target < 0.01
 
@@ -74,3 +78,38 @@ def test_step_metrics_of_a_first_order_response() -> None:
     assert m.rise_time_s == pytest.approx(np.log(9), abs=2e-3)
     assert m.settling_time_s == pytest.approx(-np.log(0.02), abs=2e-3)
     assert m.overshoot_pct == 0.0
+
+
+def _yaw_rate_after_reversal(accel_rps2: float) -> tuple[float, float]:
+    """Spin in place at +1.2 rad/s, command -1.2: (largest overshoot past -1.2, rate 3 s later)."""
+    kin, servo = DiffDriveKinematics(), ServoConfig()
+    sim = Simulation(SimConfig(), world_from_dict({'line': {'points': [[0, 0], [1, 0]]}}), False)
+    acc = round(kin.to_counts(accel_rps2))
+    gains = (
+        f'KP {servo.kp:g},{servo.kp:g};KI {servo.ki:g},{servo.ki:g};KD {servo.kd:g},{servo.kd:g}'
+    )
+    assert b'?' not in sim.controller.execute(f'{gains};AC {acc},{acc};DC {acc},{acc};SH AB')
+
+    def jog(w: float) -> None:
+        left, right = (round(kin.to_counts(r)) for r in kin.wheel_rates(0.0, w))
+        assert sim.controller.execute(f'JG {left},{right}') == b':'
+
+    jog(1.2)
+    sim.controller.execute('BG AB')
+    sim.advance(2.0)
+    jog(-1.2)
+    overshoot = 0.0
+    for _ in range(3000):
+        sim.step()
+        overshoot = max(overshoot, -1.2 - sim.state.w)
+    return overshoot, sim.state.w
+
+
+def test_the_driver_acceleration_is_one_the_cart_can_follow_when_reversing_a_turn() -> None:
+    # Braking one wheel while the other speeds up takes the most force; past what the amplifiers
+    # give, the position error piles up and comes out as an overshoot when the profile ends.
+    overshoot, final = _yaw_rate_after_reversal(Limits.max_accel_rps2)
+    assert overshoot < 0.1  # [rad/s]
+    assert final == pytest.approx(-1.2, abs=0.02)
+    too_fast, _ = _yaw_rate_after_reversal(6.0)
+    assert too_fast > 0.4  # what the earlier 6 rad/s^2 did

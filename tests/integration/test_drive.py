@@ -88,8 +88,8 @@ def test_twist_drives_the_cart_straight_and_odometry_agrees_with_ground_truth() 
         assert len(rig.history) - n0 == pytest.approx(250, abs=2)  # 50 Hz ground truth
         assert rig.odom_count - o0 == pytest.approx(250, abs=2)  # 50 Hz odometry in lockstep
         x, y, yaw = rig.pose(rig.truth)
-        # 0.72 s ramp at 6 rad/s^2 of wheel: about 0.36 m short of 5 m, less startup latency.
-        assert 4.5 < x < 4.75
+        # 1.09 s ramp at 4 rad/s^2 of wheel: about 0.54 m short of 5 m, less startup latency.
+        assert 4.3 < x < 4.46
         assert abs(y) < 0.01 and abs(yaw) < 0.005
         ox, oy, oyaw = rig.pose(rig.odom)
         tx, _, _ = rig.pose(rig.truth_at(rig.odom))

@@ -58,7 +58,7 @@ class Limits:
     max_angular_rps: float = param(2.0, 'Yaw rate limit [rad/s]', 0.0, 20.0)
     max_wheel_rps: float = param(10.0, 'Wheel angular rate limit [rad/s]', 0.0, 1000.0)
     max_accel_rps2: float = param(
-        6.0, 'Wheel angular acceleration and deceleration (AC/DC) [rad/s^2]', 0.01, 1000.0
+        4.0, 'Wheel angular acceleration and deceleration (AC/DC) [rad/s^2]', 0.01, 1000.0
     )
 
 

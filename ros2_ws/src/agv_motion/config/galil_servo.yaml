@@ -31,4 +31,5 @@ galil_servo:
         max_linear_mps: 2.2
         max_angular_rps: 2.0
         max_wheel_rps: 10.0
-        max_accel_rps2: 6.0
+        max_accel_rps2: 4.0    # AC/DC; above about 4.5 one wheel braking while the other speeds up
+                               # asks more than the amplifiers' peak current (docs/simulator.md)

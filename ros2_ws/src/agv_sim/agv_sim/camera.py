@@ -6,7 +6,9 @@ is a translation (``mount_*_m``) then a yaw (``yaw_deg``, counter-clockwise posi
 tilt (``tilt_deg``). Pixel (u, v) = (column, row) with integer values at pixel centres.
 
 Rendering is vectorised per pixel: each pixel's ray is intersected with the terrain (exact for flat
-or inclined ground, a few secant steps over hills), so a line on a hill runs in 3-D. The line is
+or inclined ground), so a line on a hill runs in 3-D. Over hills the rays of every 8th pixel meet
+the terrain by secant steps and the ground points between them are interpolated bilinearly: hills
+are smooth at that scale, and the secant steps at every pixel cost 95 % of a frame. The line is
 drawn once per frame into a top-down ground raster (anti-aliased polygons, dashes honoured) and
 looked up at every pixel's ground point with ``cv2.remap``: a per-pixel ``Line.project`` would cost
 pixels x segments memory. Ground without hills is a plane, which maps to the image by a homography:
@@ -46,6 +48,7 @@ _OPTICAL_IN_BODY = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]
 _LOSS_KINDS = ('blank', 'occlude', 'glare')
 _MAX_RANGE_M = 30.0  # rays reaching the ground farther than this are drawn as haze
 _MAX_RASTER_CELLS = 8_000_000
+_HILL_GRID_PX = 8  # pixel spacing of the exact rays over hills
 
 
 @dataclass(frozen=True)
@@ -161,6 +164,19 @@ class PinholeCamera:
         keep[[0, -1], :] = True
         keep[:, [0, -1]] = True
         self.sparse_index = np.flatnonzero(keep)
+        # Rays of a coarse grid whose nodes are every _HILL_GRID_PX pixels, the last row and
+        # column at or just past the image edge, and each pixel's position in that grid.
+        step = _HILL_GRID_PX
+        gu = np.arange(0, cfg.width_px - 1 + step, step, dtype=float)
+        gv = np.arange(0, cfg.height_px - 1 + step, step, dtype=float)
+        uu, vv = np.meshgrid(gu, gv)
+        grid = np.stack([(uu - cfg.cx_px) / f, (vv - cfg.cy_px) / f, np.ones(uu.shape)], axis=-1)
+        self.grid_rays = np.ascontiguousarray(
+            (grid.reshape(-1, 3) @ self.R_base_opt.T).T, dtype=np.float32
+        )
+        self.grid_shape = uu.shape
+        mu, mv = np.meshgrid(np.arange(cfg.width_px), np.arange(cfg.height_px))
+        self.grid_map = ((mu / step).astype(np.float32), (mv / step).astype(np.float32))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -208,8 +224,13 @@ class CameraRenderer:
     ) -> tuple[Array, NDArray[np.bool_]]:
         """World (x, y) where each pixel's ray meets the terrain, (H*W, 2) or (len(pixels), 2)
         for flat pixel indices, and a hit mask."""
-        origin = pose.position + pose.rotation @ self.camera.t_base_opt
         r = self.camera.rays_base if pixels is None else self.camera.rays_base[:, pixels]
+        return self._ground_of_rays(pose, r)
+
+    def _ground_of_rays(
+        self, pose: Pose3D, r: NDArray[np.float32]
+    ) -> tuple[Array, NDArray[np.bool_]]:
+        origin = pose.position + pose.rotation @ self.camera.t_base_opt
         rot = pose.rotation.astype(np.float32)
         # Row by row instead of a BLAS matmul: no thread pool fighting for shared cores.
         dx, dy, dz = (rot[i, 0] * r[0] + rot[i, 1] * r[1] + rot[i, 2] * r[2] for i in range(3))
@@ -227,6 +248,19 @@ class CameraRenderer:
         reach2 = (xy[:, 0] - ox) ** 2 + (xy[:, 1] - oy) ** 2
         hit = (t > 0.0) & (reach2 < _MAX_RANGE_M**2)  # NaN compares False
         return xy, hit
+
+    def _ground_interpolated(self, pose: Pose3D) -> tuple[Array, NDArray[np.bool_]]:
+        """``ground_points`` of every pixel, interpolated from the exact ones of the coarse grid;
+        a pixel next to a grid ray that misses the ground (sky, haze) misses too."""
+        cam = self.camera
+        xy, hit = self._ground_of_rays(pose, cam.grid_rays)
+        xy[~hit] = np.nan
+        mu, mv = cam.grid_map
+        out = np.empty((mu.size, 2), np.float64)
+        for k in range(2):
+            node = xy[:, k].astype(np.float32).reshape(cam.grid_shape)
+            out[:, k] = cv2.remap(node, mu, mv, cv2.INTER_LINEAR).reshape(-1)
+        return out, np.isfinite(out[:, 0])
 
     def active_event(self, t_s: float) -> str | None:
         for ev in self.events:
@@ -248,7 +282,11 @@ class CameraRenderer:
             if cover is not None:
                 img = ground_level + (line_level - ground_level) * cover
             else:
-                xy, hit = self.ground_points(pose)
+                xy, hit = (
+                    self._ground_interpolated(pose)
+                    if self.world.terrain.hills
+                    else self.ground_points(pose)
+                )
                 cover = self._coverage(xy, hit).reshape(h, w)
                 img = ground_level + (line_level - ground_level) * cover
                 img[~hit.reshape(h, w)] = 0.5 * (cfg.bright_level + cfg.dark_level)  # haze, sky

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from agv_motion.kinematics import Limits
 from agv_motion.servo import ServoConfig
 from agv_sim.sim import SimConfig, Simulation
 from agv_sim.world import world_from_dict
@@ -66,7 +67,7 @@ def run_step(
     kp: float = ServoConfig.kp,
     ki: float = ServoConfig.ki,
     kd: float = ServoConfig.kd,
-    accel_rps2: float = 6.0,
+    accel_rps2: float = Limits.max_accel_rps2,
     duration_s: float = 6.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Step both wheels to ``speed_mps``: t [s], left and right wheel rates [rad/s], target."""
@@ -120,7 +121,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--kp', type=float, default=ServoConfig.kp, help="default: the driver's")
     ap.add_argument('--ki', type=float, default=ServoConfig.ki)
     ap.add_argument('--kd', type=float, default=ServoConfig.kd)
-    ap.add_argument('--accel', type=float, default=6.0, help='AC/DC as wheel rate [rad/s^2]')
+    ap.add_argument(
+        '--accel',
+        type=float,
+        default=Limits.max_accel_rps2,
+        help="AC/DC as wheel rate [rad/s^2]; the driver's default",
+    )
     ap.add_argument('--duration', type=float, default=6.0, help='[s]')
     ap.add_argument('--png', type=Path, default=None, help='write a plot like Figs. 11-12')
     ap.add_argument('--tune', action='store_true', help='grid-search KP and KD first')
