@@ -47,7 +47,7 @@ def test_hill_ground_points_interpolated_from_the_coarse_grid_match_exact_rays(
     hills = {'type': 'hills', 'hills': [{'x': 4.0, 'y': 0.5, 'h': 0.8, 'sigma': 2.0}]}
     r = CameraRenderer(CameraConfig(), world_from_dict({**WORLD, 'terrain': hills}))
     z = float(r.world.terrain.height(pose.position[0], pose.position[1]))
-    pose = Pose3D(pose.position + [0.0, 0.0, z], pose.rotation)
+    pose = Pose3D(pose.position + np.array([0.0, 0.0, z]), pose.rotation)
     exact, hit = r.ground_points(pose)
     fast, fast_hit = r._ground_interpolated(pose)
     assert hit.all()
