@@ -99,18 +99,13 @@ def run() -> Iterator[Figure]:
         yield Figure('eval.long_run.rss_end', samples[-1][1] if samples else math.nan, 'MB')
         growth = warm[-1] - warm[0] if len(warm) > 1 else math.nan
         yield Figure('eval.long_run.rss_growth_after_warmup', growth, 'MB')
-        # The run logger keeps every sample in memory until the end (Python tuples of floats):
-        # that part of the growth is the recording, not the nodes.
+        # The run logger keeps every sample in memory until the end (8 bytes a value): that part
+        # of the growth is the recording, not the nodes.
         kept = _recorder_mb(r.log) * (1.0 - min(60.0, long_s / 4) / max(long_s, 1e-9))
         yield Figure('eval.long_run.recorder_growth_estimate', kept, 'MB')
         yield Figure('eval.long_run.rss_growth_minus_recorder', growth - kept, 'MB')
 
 
 def _recorder_mb(log: object) -> float:
-    """Memory of the Recorder's rows: a tuple of n floats plus its list slot, per row."""
-    total = 0
-    for name in ('truth', 'cmd', 'wheels', 'line'):
-        rows = getattr(log, name)
-        n = rows.shape[1]
-        total += len(rows) * (sys.getsizeof((0.0,) * n) + 24 * n + 8)
-    return total / 2**20
+    """Memory of the Recorder's samples: one 8-byte double per value (agv_eval.runlog)."""
+    return sum(getattr(log, name).size * 8 for name in ('truth', 'cmd', 'wheels', 'line')) / 2**20

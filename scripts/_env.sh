@@ -2,7 +2,12 @@
 # Sourced by every script: makes or refreshes the project's virtual environment from the pinned
 # constraints, builds the colcon workspace when its sources changed, and puts the workspace and the
 # `ros2` command on PATH. A second run with nothing changed costs about a second.
-set -euo pipefail
+# The scripts run it with `set -euo pipefail`; an interactive shell that sources it keeps its own
+# options (errexit there would close the terminal on the first failing command).
+case $- in
+  *i*) _agv_opts="$(set +o)" ;;
+  *) _agv_opts=''; set -euo pipefail ;;
+esac
 AGV_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export AGV_ROOT
 VENV="${AGV_VENV:-$AGV_ROOT/.venv}"
@@ -31,7 +36,8 @@ _agv_venv() {
   echo "scripts: installing the virtual environment in $VENV (first run, or the pins changed)" >&2
   [ -x "$VENV/bin/python" ] || "$(_agv_python)" -m venv "$VENV"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-    -r "$AGV_ROOT/requirements.txt" -c "$AGV_ROOT/constraints.txt" >&2
+    -r "$AGV_ROOT/requirements.txt" -c "$AGV_ROOT/constraints.txt" >&2 \
+    || { echo "scripts: pip install failed" >&2; return 1; }
   echo "$want" > "$VENV/.agv-stamp"
 }
 
@@ -48,14 +54,16 @@ _agv_build() {
   echo "$want" > "$WS/install/.agv-stamp"
 }
 
-_agv_venv
+_agv_venv || return 1
 export PATH="$VENV/bin:$PATH"
 export VIRTUAL_ENV="$VENV"
-_agv_build
+_agv_build || return 1
 # colcon's setup scripts read unset variables.
 set +u
 # shellcheck disable=SC1091
 source "$WS/install/setup.bash"
-set -u
+[ -n "$_agv_opts" ] || set -u
 # Where no ROS 2 CLI is installed, the project's runner answers `ros2 run <pkg> <executable>`.
 command -v ros2 >/dev/null 2>&1 || export PATH="$AGV_ROOT/tools/bin:$PATH"
+[ -z "$_agv_opts" ] || eval "$_agv_opts"
+unset _agv_opts

@@ -23,9 +23,9 @@ SHORT = {
             {'straight': 1.5},
         ]
     },
-    # Seen by the sonars but never near enough to change a decision: sonar_sim and sonar_driver
-    # time the serial stream on the steady clock, so echoes that matter are not reproducible.
-    'obstacles': [{'type': 'cylinder', 'x': 4.0, 'y': -4.0, 'radius': 0.3}],
+    # Beside the path, near enough for the obstacle-side class: echoes change the commands, and
+    # the sonar stream follows sim time, so they do so the same way in every run.
+    'obstacles': [{'type': 'cylinder', 'x': 4.0, 'y': -1.4, 'radius': 0.3}],
     'noise': {
         'camera': {'noise_std': 3.0, 'loss_script': 'blank@1.0-1.2'},
         'sonar': {'noise_frac': 0.02, 'miss_prob': 0.05},
@@ -54,7 +54,7 @@ def test_the_fuzzy_controller_completes_a_short_bend_end_to_end(two_runs, course
     assert m['completed'] and m['success'], m
     assert m['completion_time_s'] < course.duration_s
     assert m['max_cross_track_m'] < 0.3
-    assert m['min_clearance_m'] > 0.5 and m['collisions'] == 0
+    assert m['min_clearance_m'] > 0.3 and m['collisions'] == 0
     # Every channel the metrics and plots need was recorded.
     assert len(r.log.truth) > 100 and len(r.log.cmd) > 20
     assert len(r.log.wheels) > 100 and len(r.log.line) > 20
@@ -63,6 +63,7 @@ def test_the_fuzzy_controller_completes_a_short_bend_end_to_end(two_runs, course
 
 def test_lockstep_runs_with_the_same_course_controller_and_seed_give_the_same_metrics(two_runs):
     a, b = two_runs
+    assert a.metrics['min_clearance_m'] < 1.5  # the barrel was in the side sonars' class
     assert a.metrics == b.metrics
     np.testing.assert_array_equal(a.log.truth, b.log.truth)
     np.testing.assert_array_equal(a.log.cmd, b.log.cmd)

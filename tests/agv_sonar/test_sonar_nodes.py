@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -124,6 +126,7 @@ class SimClock:
     def __init__(self, probe, v_mps: float, rate: float = 2.0, step_s: float = 0.005) -> None:
         self.t_ns = 0
         self.v = v_mps
+        self.paused = False
         self._dt_ns = round(rate * step_s * 1e9)
         self._clock = probe.create_publisher(ClockMsg, '/clock', 10)
         self._truth = probe.create_publisher(Odometry, 'sim/ground_truth', 10)
@@ -134,6 +137,8 @@ class SimClock:
         return self.v * t_s
 
     def _tick(self) -> None:
+        if self.paused:
+            return
         self.t_ns += self._dt_ns
         clk = ClockMsg()
         clk.clock.sec, clk.clock.nanosec = divmod(self.t_ns, 10**9)
@@ -251,6 +256,28 @@ def test_a_stalled_stream_is_reported_and_recovered(tmp_path):
         assert g.spin_until(lambda: _level(latest, 'sonar center_left') == Level.OK, 10.0)
         assert g.spin_until(lambda: _level(latest, 'connection') == Level.OK, 10.0)
         assert driver.link.counters['connects'] >= 2
+
+
+def test_on_sim_time_a_paused_simulation_is_not_a_stalled_device(tmp_path):
+    with ros_graph() as g:
+        probe = g.node('probe')
+        clock = SimClock(probe, v_mps=0.0)
+        got = _listen(probe, ['center_left'])
+        _, driver = _sim_and_driver(
+            g, tmp_path, driver_params=[Parameter('stall_timeout_s', value=0.3)]
+        )
+        assert g.spin_until(lambda: len(got['center_left']) >= 2, 10.0)
+        clock.paused = True  # a lockstep simulator waiting for a slow node: no sim time passes
+        t_end = time.monotonic() + 1.0  # over three stall timeouts of wall time
+        g.spin_until(lambda: time.monotonic() > t_end, 5.0)
+        assert driver.link.counters['failures'] == 0
+        before = len(got['center_left'])
+        clock.paused = False
+        assert g.spin_until(lambda: len(got['center_left']) >= before + 2, 10.0)
+        assert driver.link.counters['failures'] == 0
+        # Readings are stamped in sim time at the first poll after their frame left the device.
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got['center_left']]
+        assert all(b > a for a, b in itertools.pairwise(stamps))
 
 
 def test_simulator_refuses_run_time_changes_except_the_fault_switch(tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,10 +94,13 @@ def load_runlog(path: str | Path) -> RunLog:
 
 class Recorder:
     """Appends samples per channel; a sample with a non-finite value, or stamped before the
-    channel's last sample, is counted (``dropped``), not kept."""
+    channel's last sample, is counted (``dropped``), not kept.
+
+    Rows are packed into one flat ``array('d')`` per channel, 8 bytes a value: an hour of sim time
+    is about 17 MB, where tuples of Python floats took about five times that."""
 
     def __init__(self) -> None:
-        self._rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in CHANNELS}
+        self._rows: dict[str, array[float]] = {k: array('d') for k in CHANNELS}
         self.dropped: Counter[str] = Counter()
 
     def add(self, channel: str, *values: float) -> bool:
@@ -107,24 +111,28 @@ class Recorder:
         if not all(math.isfinite(v) for v in values):
             self.dropped[channel] += 1
             return False
-        rows = self._rows[channel]
-        if rows and values[0] < rows[-1][0]:
+        last = self.last(channel)
+        if last is not None and values[0] < last[0]:
             # Time going backwards: a second graph on the same ROS_DOMAIN_ID, or a restarted sim.
             self.dropped[f'{channel}_backwards'] += 1
             return False
-        rows.append(tuple(float(v) for v in values))
+        self._rows[channel].extend(float(v) for v in values)
         return True
 
     def count(self, channel: str) -> int:
-        return len(self._rows[channel])
+        return len(self._rows[channel]) // len(CHANNELS[channel])
 
     def last(self, channel: str) -> tuple[float, ...] | None:
-        rows = self._rows[channel]
-        return rows[-1] if rows else None
+        rows, n = self._rows[channel], len(CHANNELS[channel])
+        return tuple(rows[-n:]) if rows else None
+
+    def nbytes(self) -> int:
+        """Bytes held by the samples so far."""
+        return sum(rows.itemsize * len(rows) for rows in self._rows.values())
 
     def freeze(self, meta: dict[str, Any] | None = None) -> RunLog:
         arrays = {
-            k: np.asarray(rows, dtype=float).reshape(-1, len(CHANNELS[k]))
+            k: np.array(rows, dtype=float).reshape(-1, len(CHANNELS[k]))
             for k, rows in self._rows.items()
         }
         return RunLog(**arrays, meta=dict(meta or {}), dropped=dict(self.dropped))

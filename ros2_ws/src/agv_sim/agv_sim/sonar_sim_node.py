@@ -1,9 +1,13 @@
 """``sonar_sim``: the six-transducer microcontroller on sim time, serving its serial byte stream.
 
-Subscribes ``sim/ground_truth`` (the pose of base_link in odom), extrapolates it with its twist to
-each firing time, and writes the frames of ``agv_sim.sonar_mcu.SonarMcu`` to loopback TCP (and a
-pty). The chosen port and pty are logged and readable as the parameters ``bound_port`` and
-``pty_path``. Only ``fault_stall`` may change at run time (fault injection for tests).
+Subscribes ``sim/ground_truth`` (the pose of base_link in odom) and, on each sample, advances
+``agv_sim.sonar_mcu.SonarMcu`` to the sample's stamp: every firing since the last sample takes the
+pose extrapolated with the twist to its firing time, and each frame whose transmission has ended by
+then is written to loopback TCP (and a pty). Driven by the ground truth rather than a wall-clock
+timer, the byte stream depends only on sim time, so a run is reproducible whatever the host's
+speed; frames leave in bursts at the ground-truth rate (50 Hz), within 20 ms of a real device.
+The chosen port and pty are logged and readable as the parameters ``bound_port`` and ``pty_path``.
+Only ``fault_stall`` may change at run time (fault injection for tests).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from agv_sim.world import load_world
 
 __all__ = ['SonarSimNode', 'main']
 
-_TICK_S = 0.002  # steady-clock polling period of the sequencer and the server [s]
+_POLL_S = 0.01  # steady-clock period of accepting and dropping clients [s]
 
 
 class SonarSimNode(Node):
@@ -43,7 +47,7 @@ class SonarSimNode(Node):
         self._truth: tuple[float, Pose2D, float, float] | None = None  # stamp, pose, v, omega
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(_TICK_S, self._tick, clock=steady)
+        self._timer = self.create_timer(_POLL_S, self.server.poll, clock=steady)
         self._diag = DiagnosticsPublisher(self, self._collect, 1.0)
         where = f'127.0.0.1:{self.server.port}'
         if self.server.pty_path:
@@ -71,6 +75,7 @@ class SonarSimNode(Node):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         pose = Pose2D(p.position.x, p.position.y, yaw_of(p.orientation))
         self._truth = (stamp, pose, values[2], values[3])
+        self._advance(stamp)
 
     def _pose_at(self, t_s: float) -> Pose2D | None:
         if self._truth is None:
@@ -81,11 +86,8 @@ class SonarSimNode(Node):
             return None
         return extrapolate(pose, v, w, dt)
 
-    def _tick(self) -> None:
-        self.server.poll()
-        if self._truth is None:
-            return  # no firing before the first pose (and no sim time yet)
-        data = self.mcu.advance(self.get_clock().now().nanoseconds * 1e-9, self._pose_at)
+    def _advance(self, now_s: float) -> None:
+        data = self.mcu.advance(now_s, self._pose_at)
         if self.stall:
             self.mcu.counters['stalled_bytes'] += len(data)
             return

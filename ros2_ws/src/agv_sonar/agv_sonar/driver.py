@@ -203,7 +203,8 @@ class SequenceTracker:
 
 
 class Link:
-    """The port's connection state on a monotonic clock: open, stalled, closed with backoff."""
+    """The port's connection state on the link clock (steady, or sim time for a simulated device):
+    open, stalled, closed with backoff."""
 
     def __init__(self, cfg: SonarDriverConfig) -> None:
         self._stall_timeout = cfg.stall_timeout_s
@@ -315,18 +316,18 @@ class SonarDriver:
         return out
 
     def diagnostics(
-        self, now_s: float, link: Link, monotonic_s: float
+        self, now_s: float, link: Link, link_s: float
     ) -> list[tuple[str, int, str, dict[str, Any]]]:
         """(name, level, message, values) entries: connection, frame counters, each transducer."""
         url = self.cfg.port_url
         conn: dict[str, Any] = {'url': url, **dict(link.counters)}
         if link.is_open:
-            silent = monotonic_s - link.last_rx_s
+            silent = link_s - link.last_rx_s
             level = Level.OK if link.streaming else Level.WARN
             state = 'streaming' if link.streaming else 'open, no frame yet'
             entry = ('connection', level, f'{state}, last byte {silent:.2f} s ago', conn)
         else:
-            wait = max(0.0, link.next_attempt_s - monotonic_s)
+            wait = max(0.0, link.next_attempt_s - link_s)
             conn['last_error'] = link.last_error
             entry = ('connection', Level.ERROR, f'closed, retry in {wait:.2f} s', conn)
         out: list[tuple[str, int, str, dict[str, Any]]] = [entry]

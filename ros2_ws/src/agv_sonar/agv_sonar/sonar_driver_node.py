@@ -1,15 +1,17 @@
 """``sonar_driver``: the microcontroller's serial frames -> ``sonar/<name>`` Range messages.
 
 The port is any pyserial URL (a tty, ``socket://``, ``loop://``), read without blocking on a
-steady-clock timer so neither a silent device nor a paused sim clock holds the executor. All
-parsing and bookkeeping lives in ``agv_sonar.driver``.
+timer so a silent device never holds the executor. The timer and the stall watchdog run on the
+steady clock, or on sim time when ``use_sim_time`` is set: a simulated device's stream follows sim
+time, so a paused or slow simulation is not taken for a stalled device, and when each reading is
+published depends on sim time alone (reproducible runs). All parsing and bookkeeping lives in
+``agv_sonar.driver``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import sys
-import time
 from typing import Any
 
 import serial
@@ -39,8 +41,9 @@ class SonarDriverNode(Node):
             name: self.create_publisher(Range, f'sonar/{name}', qos_profile_sensor_data)
             for name in self.cfg.names
         }
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(self.cfg.poll_period_s, self._poll, clock=self._steady)
+        sim = self.get_parameter('use_sim_time').value
+        self._link_clock = self.get_clock() if sim else Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(self.cfg.poll_period_s, self._poll, clock=self._link_clock)
         self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
 
     def _open(self, now_s: float) -> None:
@@ -72,8 +75,11 @@ class SonarDriverNode(Node):
             throttle_duration_sec=5.0,
         )
 
+    def _link_now(self) -> float:
+        return self._link_clock.now().nanoseconds * 1e-9
+
     def _poll(self) -> None:
-        now_s = time.monotonic()
+        now_s = self._link_now()
         if self.port is None:
             if self.link.due(now_s):
                 self._open(now_s)
@@ -104,7 +110,7 @@ class SonarDriverNode(Node):
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
         now_s = self.get_clock().now().nanoseconds * 1e-9
-        return self.core.diagnostics(now_s, self.link, time.monotonic())
+        return self.core.diagnostics(now_s, self.link, self._link_now())
 
     def destroy_node(self) -> None:
         if self.port is not None:
