@@ -5,15 +5,18 @@ description: 'PD-like table: steer toward the line, slow down when far from it.'
 options: {and: min, or: max, implication: min, aggregation: max, defuzzification: centroid}
 inputs:
   error:
-    universe: [-1.5, 1.5, 101]
+    # Sets every 0.35 m: at every 0.5 m the cart ran 0.28 m outside an 8 m radius curve (the
+    # offset that steers it round); at 0.35 m, 0.19 m, and 0.25 m stole too much yaw from the
+    # obstacle engine beside a barrel (docs/fuzzy.md).
+    universe: [-1.05, 1.05, 101]
     sets:
-      NB: [trimf, -2.0, -1.5, -1.0]
-      NM: [trimf, -1.5, -1.0, -0.5]
-      NS: [trimf, -1.0, -0.5, 0.0]
-      ZE: [trimf, -0.5, 0.0, 0.5]
-      PS: [trimf, 0.0, 0.5, 1.0]
-      PM: [trimf, 0.5, 1.0, 1.5]
-      PB: [trimf, 1.0, 1.5, 2.0]
+      NB: [trimf, -1.4, -1.05, -0.7]
+      NM: [trimf, -1.05, -0.7, -0.35]
+      NS: [trimf, -0.7, -0.35, 0.0]
+      ZE: [trimf, -0.35, 0.0, 0.35]
+      PS: [trimf, 0.0, 0.35, 0.7]
+      PM: [trimf, 0.35, 0.7, 1.05]
+      PB: [trimf, 0.7, 1.05, 1.4]
     unit: m
   error_rate:
     universe: [-1.5, 1.5, 101]
