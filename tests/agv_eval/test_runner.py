@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from agv_eval.course import load_course
-from agv_eval.errors import UnknownControllerError
+from agv_eval.errors import RunError, UnknownControllerError
 from agv_eval.report import write_run
 from agv_eval.runner import run_in_process
 
@@ -85,3 +85,15 @@ def test_the_run_logger_records_the_wall_time_of_the_run_itself(two_runs):
     meta = two_runs[0].log.meta
     assert meta['wall_run_s'] > 0.0
     assert meta['run_real_time_factor'] > 0.0
+
+
+def test_a_graph_that_stops_answering_fails_the_run_instead_of_holding_a_sweep(course):
+    # cart_sim waits for a participant nobody publishes, far longer than the stall timeout.
+    never = {
+        'cart_sim': {
+            'lockstep_topics': ['nobody std_msgs/msg/Empty 0.02'],
+            'lockstep_timeout_s': 600.0,
+        }
+    }
+    with pytest.raises(RunError, match='sim time advanced less than'):
+        run_in_process(course, 'fuzzy', seed=3, stall_timeout_s=3.0, extra=never)

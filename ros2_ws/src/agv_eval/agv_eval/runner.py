@@ -76,6 +76,9 @@ def _finish(log: RunLog, course: Course, wall_s: float, rss: dict[str, float]) -
     return RunResult(log, compute_metrics(log, course), wall_s, sim_s / max(wall_s, 1e-9), rss)
 
 
+_STALL_SIM_S = 1.0  # sim time that must pass within stall_timeout_s of wall time
+
+
 def run_in_process(
     course: Course,
     controller_name: str = 'fuzzy',
@@ -84,11 +87,13 @@ def run_in_process(
     lockstep: bool = True,
     duration_s: float = 0.0,
     wall_timeout_s: float = 3600.0,
+    stall_timeout_s: float = 60.0,
     extra: dict[str, dict[str, Any]] | None = None,
     monitor: Callable[[float], None] | None = None,
 ) -> RunResult:
     """Run the graph in this process; ``extra`` adds overrides per node name (e.g. camera),
-    ``monitor`` is called with the sim time [s] after every executor turn (benchmarks)."""
+    ``monitor`` is called with the sim time [s] after every executor turn (benchmarks). A graph
+    whose sim time moves on less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
@@ -145,15 +150,25 @@ def run_in_process(
             if launch.executable == 'sonar_sim':
                 sonar_port = node.get_parameter('bound_port').value
         _wait_for_graph(executor, nodes, wall0 + min(wall_timeout_s, 60.0))
-        # Nothing has happened before the first step: every participant counts as answered at 0,
-        # and only now does the simulator start, with the whole graph connected.
-        for t in sim_node.gate.topics:
-            sim_node.gate.heard(t.topic, 0.0)
+        # Only now does the simulator start, with the whole graph connected.
         executor.add_node(sim_node)
+        progress = (time.monotonic(), sim.time_s)  # last wall instant sim time moved on
         while not logger.done:
-            if time.monotonic() - wall0 > wall_timeout_s:
+            now = time.monotonic()
+            if now - wall0 > wall_timeout_s:
                 logger.finish()
                 break
+            if sim.time_s - progress[1] >= _STALL_SIM_S:
+                progress = (now, sim.time_s)
+            elif now - progress[0] > stall_timeout_s:
+                # A graph that has stopped answering (seen once: the events executor's timers
+                # fell behind) would otherwise hold a sweep for wall_timeout_s.
+                msg = (
+                    f'{course.name}: sim time advanced less than {_STALL_SIM_S} s in '
+                    f'{stall_timeout_s:.0f} s of wall time (at {sim.time_s:.2f} s; lockstep '
+                    f'timeouts {sim_node.gate.timeouts})'
+                )
+                raise RunError(msg)
             executor.spin_once(timeout_sec=0.01)
             if monitor is not None:
                 monitor(sim.time_s)

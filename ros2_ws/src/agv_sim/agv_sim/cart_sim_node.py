@@ -4,6 +4,11 @@ The node is the clock of the simulated graph: it advances the physics in chunks 
 ``clock_period_s`` of simulated time, answering the Galil port every servo sample, and publishes
 ``/clock`` after each chunk. With ``real_time_factor`` 0 it runs as fast as the host allows; 1 is
 real time. It keeps its own timers on the wall clock (it must not use sim time: it makes it).
+
+In lockstep the first step waits until every participant topic has a publisher (at most
+``lockstep_timeout_s``), so a graph of separate processes starts as soon as it is connected; and
+while the gate is shut ``/clock`` is announced again every 0.1 s of wall time, so a node whose
+subscription matched late still learns the time it has to answer.
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_sim.lockstep import LockstepGate, parse_lockstep
 from agv_sim.sim import SimConfig, Simulation
 from agv_sim.world import load_world
+
+_REANNOUNCE_S = 0.1  # wall time between repeats of /clock while the lockstep gate is shut
 
 __all__ = ['CartSimConfig', 'CartSimNode', 'default_world', 'main']
 
@@ -93,6 +100,8 @@ class CartSimNode(Node):
         self.gate = LockstepGate(
             parse_lockstep(self.cfg.lockstep_topics), self.cfg.lockstep_timeout_s
         )
+        self._started = not self.gate.topics
+        self._announced = -math.inf  # wall time of the last /clock
         for t in self.gate.topics:
             # Best effort matches any publisher; only the arrival matters.
             self.create_subscription(
@@ -120,14 +129,38 @@ class CartSimNode(Node):
         rtf = self.cfg.real_time_factor
         if rtf > 0.0 and self.sim.time_s > rtf * (time.monotonic() - self._wall0):
             return  # ahead of the wall clock: the timer paces, this only absorbs jitter
-        if not self.gate.ready(self.sim.time_s, time.monotonic()):
+        now = time.monotonic()
+        if not self._started and not self._start(now):
+            return
+        if not self.gate.ready(self.sim.time_s, now):
+            if now - self._announced >= _REANNOUNCE_S:
+                self._publish_clock(now)
             return
         sim = self.sim
         for _ in range(self._chunk):
             sim.step()
             if sim.steps % self._gt_every == 0:
                 self._publish_ground_truth()
+        self._publish_clock(now)
+
+    def _start(self, now: float) -> bool:
+        """Whether lockstep may begin: every participant topic has a publisher, or it is late."""
+        missing = [t.topic for t in self.gate.topics if self.count_publishers(t.topic) == 0]
+        if missing and now - self._wall0 < self.cfg.lockstep_timeout_s:
+            return False
+        if missing:
+            self.get_logger().warning(f'lockstep starts without publishers of {missing}')
+        # Nothing has happened before the first step: every participant has answered t = 0.
+        for t in self.gate.topics:
+            self.gate.heard(t.topic, self.sim.time_s)
+        self._started = True
+        self._wall0 = now  # pacing and the diagnostics' real-time factor count from here
+        self._publish_clock(now)
+        return True
+
+    def _publish_clock(self, now: float) -> None:
         self.clock_pub.publish(Clock(clock=self._stamp()))
+        self._announced = now
 
     def _stamp(self) -> Any:
         return Time(nanoseconds=round(self.sim.time_s * 1e9)).to_msg()
