@@ -16,6 +16,7 @@ import yaml
 
 from agv_eval.course import Course
 from agv_eval.registry import ControllerSpec, params_file
+from agv_sonar.layout import NAMES as SONAR_NAMES
 
 __all__ = ['CAMERA_PERIOD_S', 'NodeLaunch', 'cli_overrides', 'controller_period_s', 'plan_graph']
 
@@ -81,6 +82,11 @@ def plan_graph(
                 'world': world,
                 'real_time_factor': real_time_factor,
                 'lockstep_topics': lock,
+                # Not participants (they answer events, not instants), but the run starts with
+                # them: in a graph of processes the sonar driver may otherwise come up late.
+                'lockstep_start_topics': (
+                    ['line/pose', *(f'sonar/{n}' for n in SONAR_NAMES)] if lockstep else []
+                ),
                 'port_file': galil_port_file,
             },
         ),

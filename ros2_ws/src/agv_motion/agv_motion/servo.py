@@ -182,11 +182,13 @@ class GalilServo:
 
     # -- periodic ---------------------------------------------------------------------------
     def tick(self, now_s: float) -> Feedback | None:
-        """Service the link; returns new feedback when a TP/TV pair completed since last tick."""
+        """Service the link and ask for feedback (TP, TV), connecting first if need be; returns
+        new feedback when a TP/TV pair completed since it was last returned."""
         if self.client is None:
             if now_s >= self._next_attempt_s:
                 self._try_connect(now_s)
-            return None
+            if self.client is None:
+                return None
         client = self.client
         before = self.feedback
         try:
@@ -198,9 +200,29 @@ class GalilServo:
                 client.send('ST AB', now_s)
                 self._jogging = False
                 self.counters['timeouts_stop'] += 1
-            if client.outstanding < 8:  # never let a slow link queue up feedback requests
+            # Never let a slow link queue up feedback requests; the connect batch is 8 commands,
+            # so the first TP/TV goes out with it.
+            if client.outstanding < 16:
                 client.send('TP AB', now_s, self._on_tp(now_s))
                 client.send('TV AB', now_s, self._on_tv)
+        except DmcError as err:
+            self.counters['protocol_errors'] += 1
+            self.disconnect(now_s, f'protocol error: {err}')
+            return None
+        except TransportError as err:
+            self.disconnect(now_s, str(err))
+            return None
+        return self.feedback if self.feedback is not before else None
+
+    def poll(self, now_s: float) -> Feedback | None:
+        """Read the replies that have arrived, without asking for more: new feedback as soon as
+        a TP/TV pair completes (the node calls this often, so odometry leaves without waiting
+        for the next tick)."""
+        if self.client is None:
+            return None
+        before = self.feedback
+        try:
+            self.client.poll(now_s)
         except DmcError as err:
             self.counters['protocol_errors'] += 1
             self.disconnect(now_s, f'protocol error: {err}')

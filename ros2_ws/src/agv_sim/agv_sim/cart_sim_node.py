@@ -5,7 +5,8 @@ The node is the clock of the simulated graph: it advances the physics in chunks 
 ``/clock`` after each chunk. With ``real_time_factor`` 0 it runs as fast as the host allows; 1 is
 real time. It keeps its own timers on the wall clock (it must not use sim time: it makes it).
 
-In lockstep the first step waits until every participant topic has a publisher (at most
+In lockstep the first step waits until every participant topic, and every topic of
+``lockstep_start_topics`` (the graph's other outputs), has a publisher (at most
 ``lockstep_timeout_s``), so a graph of separate processes starts as soon as it is connected; and
 while the gate is shut ``/clock`` is announced again every 0.1 s of wall time, so a node whose
 subscription matched late still learns the time it has to answer.
@@ -52,6 +53,9 @@ class CartSimConfig:
     )
     lockstep_timeout_s: float = param(
         2.0, 'Wall time a silent lockstep participant is waited for [s]', 0.001, 600.0
+    )
+    lockstep_start_topics: list[str] = param(
+        [], 'More topics that must have a publisher before the first lockstep step'
     )
     odom_frame: str = param('odom', 'World frame of the ground truth')
     base_frame: str = param('base_link', 'Cart frame of the ground truth')
@@ -128,11 +132,15 @@ class CartSimNode(Node):
     def _tick(self) -> None:
         rtf = self.cfg.real_time_factor
         if rtf > 0.0 and self.sim.time_s > rtf * (time.monotonic() - self._wall0):
+            self.sim.answer()
             return  # ahead of the wall clock: the timer paces, this only absorbs jitter
         now = time.monotonic()
         if not self._started and not self._start(now):
+            self.sim.answer()
             return
         if not self.gate.ready(self.sim.time_s, now):
+            # galil_servo's odometry is a participant and waits for the controller's replies.
+            self.sim.answer()
             if now - self._announced >= _REANNOUNCE_S:
                 self._publish_clock(now)
             return
@@ -144,8 +152,10 @@ class CartSimNode(Node):
         self._publish_clock(now)
 
     def _start(self, now: float) -> bool:
-        """Whether lockstep may begin: every participant topic has a publisher, or it is late."""
-        missing = [t.topic for t in self.gate.topics if self.count_publishers(t.topic) == 0]
+        """Whether lockstep may begin: every participant and start topic has a publisher, or the
+        wait has lasted ``lockstep_timeout_s``."""
+        topics = [t.topic for t in self.gate.topics] + list(self.cfg.lockstep_start_topics)
+        missing = [t for t in topics if self.count_publishers(t) == 0]
         if missing and now - self._wall0 < self.cfg.lockstep_timeout_s:
             return False
         if missing:

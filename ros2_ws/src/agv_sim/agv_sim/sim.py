@@ -40,10 +40,15 @@ class Simulation:
     def time_s(self) -> float:
         return self.steps * self.dt
 
-    def step(self) -> None:
-        """One servo sample: answer the port, run both axes' filters, integrate the physics."""
+    def answer(self) -> None:
+        """Serve the TCP port: accept, read commands, reply. No time passes; a real controller
+        answers between servo samples too, so the driver is never kept waiting by a paused sim."""
         if self.server is not None:
             self.server.poll()
+
+    def step(self) -> None:
+        """One servo sample: answer the port, run both axes' filters, integrate the physics."""
+        self.answer()
         s = self.state
         ul, ur = self.controller.servo(self.model.encoder_counts(s), self.dt)
         self.model.step(s, ul, ur, self.dt)
