@@ -288,3 +288,18 @@ def test_params_file_names_every_field_with_its_default(name: str) -> None:
     given = yaml.safe_load(path.read_text())[name]['ros__parameters']
     cfg = CORES[name][1]()
     assert given == dataclasses.asdict(cfg)
+
+
+@pytest.mark.parametrize('name', CORES)
+def test_an_echo_ahead_caps_the_speed_to_what_can_stop_before_the_stop_distance(name: str) -> None:
+    names = ['left', 'right']
+    core = _core(name, sonar_names=names, max_accel_mps2=10.0)
+    for i, rng in enumerate([math.inf] * 10 + [1.3] * 10):
+        t = i * 0.05
+        core.on_pose(0.0, 0.0, t)
+        for n in names:
+            core.on_range(n, rng, t)
+        cmd = core.step(t)
+    assert cmd.situation is Situation.LINE_CLEAR
+    # 0.5 m of room at 0.9 m/s^2: sqrt(2 * 0.9 * 0.5) = 0.95 m/s, not the 2.2 m/s top speed.
+    assert cmd.speed_mps == pytest.approx(math.sqrt(2 * 0.9 * 0.5))

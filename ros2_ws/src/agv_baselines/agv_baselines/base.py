@@ -65,6 +65,13 @@ class CommonConfig:
     )
     lost_timeout_s: float = param(3.0, 'stop after vision has been lost this long [s]', 0.0, 60.0)
     stop_distance_m: float = param(0.8, 'any echo nearer than this stops the cart [m]', 0.0, 5.0)
+    brake_decel_mps2: float = param(
+        0.9,
+        'braking the drive can do (galil_servo DC 4 rad/s^2 x 0.23 m): the speed is capped so the '
+        'cart can stop before it is stop_distance_m from the nearest echo [m/s^2]',
+        0.05,
+        10.0,
+    )
     sonar_names: list[str] = param(NAMES, 'sonar names; topics sonar/<name>; empty = no sonars')
     diagnostics_period_s: float = param(1.0, 'diagnostics period [s]', 0.1, 60.0)
 
@@ -222,6 +229,9 @@ class BaselineController(abc.ABC):
             target = cfg.lost_speed_fraction * cfg.top_speed_mps  # hold the heading, creep
         if blind:
             target = min(target, cfg.blind_speed_fraction * cfg.top_speed_mps)
+        if math.isfinite(nearest):  # a stop at stop_distance_m must be possible from this speed
+            room = max(0.0, nearest - cfg.stop_distance_m)
+            target = min(target, math.sqrt(2.0 * cfg.brake_decel_mps2 * room))
         speed, yaw = self._shape(steer, target, dt)
         if situation in (S.EMERGENCY_STOP, S.STOPPED):
             speed, yaw = 0.0, 0.0  # the safety classes win whatever the law said

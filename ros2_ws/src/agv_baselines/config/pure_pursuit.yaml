@@ -16,6 +16,7 @@ pure_pursuit:
     blind_speed_fraction: 0.3
     lost_timeout_s: 3.0
     stop_distance_m: 0.8
+    brake_decel_mps2: 0.9     # speed capped to stop before stop_distance_m from the nearest echo
     # The names agv_sonar's sonar_driver.yaml publishes (left to right).
     sonar_names: [left_corner, left_front, center_left, center_right, right_front, right_corner]
     diagnostics_period_s: 1.0
