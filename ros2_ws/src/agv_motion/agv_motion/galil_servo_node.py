@@ -1,8 +1,7 @@
 """`galil_servo`: cmd_vel in, Galil DMC commands out, encoder odometry back.
 
 Wiring only: parameters into ``ServoConfig``, ``cmd_vel`` into ``GalilServo.command``, a timer at
-``feedback_rate_hz`` into ``GalilServo.tick``, a 2 ms steady-clock timer into ``GalilServo.poll``,
-feedback out as ``odom`` and ``joint_states``.
+``feedback_rate_hz`` into ``GalilServo.tick``, feedback out as ``odom`` and ``joint_states``.
 """
 
 from __future__ import annotations
@@ -14,7 +13,6 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -24,8 +22,6 @@ from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_motion.servo import Feedback, GalilServo, ServoConfig
 
 __all__ = ['GalilServoNode', 'NodeConfig', 'main']
-
-_REPLY_POLL_S = 0.002  # steady-clock period of reading the controller's replies [s]
 
 
 @dataclass(frozen=True)
@@ -44,6 +40,9 @@ class GalilServoNode(Node):
         self.cfg = declare_config(self, NodeConfig)
         logger = self.get_logger()
         self.servo = GalilServo(self.cfg.servo, log=lambda m: logger.warning(m))
+        # Connect and ask for the first feedback before the outputs exist: a lockstep simulator
+        # starts once the odom publisher is seen and then waits for the odometry of its first step.
+        self.servo.tick(self._now())
         if self.cfg.use_stamped:
             self.create_subscription(TwistStamped, 'cmd_vel', lambda m: self._on_cmd(m.twist), 10)
         else:
@@ -51,10 +50,6 @@ class GalilServoNode(Node):
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.timer = self.create_timer(1.0 / self.cfg.servo.feedback_rate_hz, self._tick)
-        # Replies are read between ticks too, on the steady clock: odometry leaves as soon as the
-        # controller has answered (a lockstep simulator waits for it before its next step).
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.reply_timer = self.create_timer(_REPLY_POLL_S, self._poll, clock=steady)
         self.diag = DiagnosticsPublisher(self, self._diagnostics)
 
     def _now(self) -> float:
@@ -65,11 +60,6 @@ class GalilServoNode(Node):
 
     def _tick(self) -> None:
         fb = self.servo.tick(self._now())
-        if fb is not None:
-            self._publish(fb)
-
-    def _poll(self) -> None:
-        fb = self.servo.poll(self._now())
         if fb is not None:
             self._publish(fb)
 

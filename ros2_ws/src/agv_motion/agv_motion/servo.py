@@ -214,24 +214,6 @@ class GalilServo:
             return None
         return self.feedback if self.feedback is not before else None
 
-    def poll(self, now_s: float) -> Feedback | None:
-        """Read the replies that have arrived, without asking for more: new feedback as soon as
-        a TP/TV pair completes (the node calls this often, so odometry leaves without waiting
-        for the next tick)."""
-        if self.client is None:
-            return None
-        before = self.feedback
-        try:
-            self.client.poll(now_s)
-        except DmcError as err:
-            self.counters['protocol_errors'] += 1
-            self.disconnect(now_s, f'protocol error: {err}')
-            return None
-        except TransportError as err:
-            self.disconnect(now_s, str(err))
-            return None
-        return self.feedback if self.feedback is not before else None
-
     def _on_tp(self, asked_s: float) -> Callable[[Reply], None]:
         def handle(reply: Reply) -> None:
             if reply.ok:

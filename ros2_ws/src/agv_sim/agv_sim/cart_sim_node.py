@@ -139,8 +139,6 @@ class CartSimNode(Node):
             self.sim.answer()
             return
         if not self.gate.ready(self.sim.time_s, now):
-            # galil_servo's odometry is a participant and waits for the controller's replies.
-            self.sim.answer()
             if now - self._announced >= _REANNOUNCE_S:
                 self._publish_clock(now)
             return

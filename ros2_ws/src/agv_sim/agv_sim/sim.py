@@ -41,8 +41,8 @@ class Simulation:
         return self.steps * self.dt
 
     def answer(self) -> None:
-        """Serve the TCP port: accept, read commands, reply. No time passes; a real controller
-        answers between servo samples too, so the driver is never kept waiting by a paused sim."""
+        """Serve the TCP port: accept, read commands, reply. No time passes (cart_sim answers
+        this way before lockstep starts, and while a paced run is ahead of the wall clock)."""
         if self.server is not None:
             self.server.poll()
 
