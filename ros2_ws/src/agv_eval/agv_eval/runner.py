@@ -296,9 +296,8 @@ def run_processes(
         if bag:
             recorder = NodeLaunch('agv_bag', 'recorder', 'agv_bag.recorder_node:RecorderNode')
             start(recorder, {'use_sim_time': True, 'output': bag})
-        # cart_sim's first step waits for every participant's publisher (at most this long), so
-        # the processes have started; later, a participant silent this long is left out (a
-        # participant's first answer can lag while it loads, e.g. the fuzzy kernels).
+        # cart_sim's first step waits for the other processes' publishers; after that a
+        # participant silent this long is left out (its first answer can lag while it loads).
         start(plan[0], {**plan[0].overrides, 'lockstep_timeout_s': 5.0})
         deadline = time.monotonic() + 60.0
         while not (port_file.is_file() and port_file.read_text().strip()):

@@ -7,9 +7,9 @@ real time. It keeps its own timers on the wall clock (it must not use sim time: 
 
 In lockstep the first step waits until every participant topic, and every topic of
 ``lockstep_start_topics`` (the graph's other outputs), has a publisher (at most
-``lockstep_timeout_s``), so a graph of separate processes starts as soon as it is connected; and
-while the gate is shut ``/clock`` is announced again every 0.1 s of wall time, so a node whose
-subscription matched late still learns the time it has to answer.
+``lockstep_start_timeout_s``), so a graph of separate processes starts as soon as it is
+connected; and while the gate is shut ``/clock`` is announced again every 0.1 s of wall time, so a
+node whose subscription matched late still learns the time it has to answer.
 """
 
 from __future__ import annotations
@@ -56,6 +56,9 @@ class CartSimConfig:
     )
     lockstep_start_topics: list[str] = param(
         [], 'More topics that must have a publisher before the first lockstep step'
+    )
+    lockstep_start_timeout_s: float = param(
+        60.0, 'Wall time the first lockstep step waits for those publishers [s]', 0.0, 3600.0
     )
     odom_frame: str = param('odom', 'World frame of the ground truth')
     base_frame: str = param('base_link', 'Cart frame of the ground truth')
@@ -151,10 +154,10 @@ class CartSimNode(Node):
 
     def _start(self, now: float) -> bool:
         """Whether lockstep may begin: every participant and start topic has a publisher, or the
-        wait has lasted ``lockstep_timeout_s``."""
+        wait has lasted ``lockstep_start_timeout_s``."""
         topics = [t.topic for t in self.gate.topics] + list(self.cfg.lockstep_start_topics)
         missing = [t for t in topics if self.count_publishers(t) == 0]
-        if missing and now - self._wall0 < self.cfg.lockstep_timeout_s:
+        if missing and now - self._wall0 < self.cfg.lockstep_start_timeout_s:
             return False
         if missing:
             self.get_logger().warning(f'lockstep starts without publishers of {missing}')
