@@ -21,38 +21,25 @@ from agv_common.config import param
 from agv_fuzzy.engine import Engine
 from agv_fuzzy.errors import FuzzyError
 from agv_fuzzy.rulebase import load_rulebase
-from agv_fuzzy.supervisor import Perception, Situation, SupervisorConfig, classify
-from agv_sonar.layout import MOUNT_YAW_RAD, NAMES
+from agv_fuzzy.supervisor import (
+    FollowerConfig,
+    Perception,
+    Situation,
+    SupervisorConfig,
+    classify,
+)
+from agv_sonar.layout import MOUNT_YAW_RAD
 
 __all__ = ['Command', 'Controller', 'ControllerConfig', 'default_rules_dir', 'load_engines']
 
 
 @dataclasses.dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(FollowerConfig):
     """Parameters of the ``fuzzy_controller`` node (see config/fuzzy_controller.yaml)."""
 
-    rate_hz: float = param(20.0, 'control loop rate on the node clock [Hz]', 1.0, 200.0)
-    use_stamped: bool = param(False, 'publish geometry_msgs/TwistStamped instead of Twist')
     top_speed_mps: float = param(2.2, 'forward speed at speed fraction 1 [m/s]', 0.1, 5.0)
-    max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0)
-    track_m: float = param(
-        0.9, 'wheel separation; caps speed so no wheel exceeds top [m]', 0.1, 3.0
-    )
-    max_accel_mps2: float = param(1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0)
     lookahead_m: float = param(1.5, 'error = distance + lookahead * angle [m]', 0.0, 10.0)
     rate_filter_tau_s: float = param(0.2, 'low-pass time constant of d(error)/dt [s]', 0.0, 5.0)
-    pose_timeout_s: float = param(
-        0.5, 'a line pose older than this means vision lost [s]', 0.01, 10.0
-    )
-    sonar_timeout_s: float = param(
-        1.0, 'a range older than this is stale; sonars report every 0.375 s [s]', 0.01, 10.0
-    )
-    lost_speed_fraction: float = param(0.2, 'speed fraction while vision is lost', 0.0, 1.0)
-    blind_speed_fraction: float = param(
-        0.3, 'speed fraction cap while any sonar is stale or silent', 0.0, 1.0
-    )
-    lost_timeout_s: float = param(3.0, 'stop after vision has been lost this long [s]', 0.0, 60.0)
-    stop_distance_m: float = param(0.8, 'any echo nearer than this stops the cart [m]', 0.0, 5.0)
     ahead_distance_m: float = param(3.0, 'centre echo nearer: obstacle-ahead class [m]', 0.0, 10.0)
     side_distance_m: float = param(1.5, 'side echo nearer: obstacle-side class [m]', 0.0, 10.0)
     hysteresis_m: float = param(0.3, 'margin to leave an obstacle class [m]', 0.0, 5.0)
@@ -65,7 +52,6 @@ class ControllerConfig:
     center_half_angle_rad: float = param(
         0.25, 'sonars with |mount yaw| up to this form the centre sector [rad]', 0.0, 1.6
     )
-    sonar_names: list[str] = param(NAMES, 'sonar names; topics sonar/<name>')
     sonar_yaws_rad: list[float] = param(
         MOUNT_YAW_RAD, 'mounting yaw of each sonar, CCW + [rad]', -3.2, 3.2
     )
@@ -73,7 +59,6 @@ class ControllerConfig:
     line_rules: str = param('line_following.rules.yaml', 'line-following rule base (.yaml/.fis)')
     curve_rules: str = param('sharp_curve.rules.yaml', 'sharp-curve rule base (.yaml/.fis)')
     obstacle_rules: str = param('obstacle_avoidance.rules.yaml', 'obstacle rule base (.yaml/.fis)')
-    diagnostics_period_s: float = param(1.0, 'diagnostics period [s]', 0.1, 60.0)
 
 
 class Command(NamedTuple):

@@ -22,7 +22,38 @@ import dataclasses
 import enum
 import math
 
-__all__ = ['Perception', 'Situation', 'SupervisorConfig', 'classify']
+from agv_common.config import param
+from agv_sonar.layout import NAMES
+
+__all__ = ['FollowerConfig', 'Perception', 'Situation', 'SupervisorConfig', 'classify']
+
+
+@dataclasses.dataclass(frozen=True)
+class FollowerConfig:
+    """Parameters every cmd_vel line follower has (the fuzzy controller and the baselines): the
+    node shell, the speed limits, and the inputs and timeouts the classes above are judged on."""
+
+    rate_hz: float = param(20.0, 'control loop rate on the node clock [Hz]', 1.0, 200.0)
+    use_stamped: bool = param(False, 'publish geometry_msgs/TwistStamped instead of Twist')
+    max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0)
+    track_m: float = param(
+        0.9, 'wheel separation; caps speed so no wheel exceeds top [m]', 0.1, 3.0
+    )
+    max_accel_mps2: float = param(1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0)
+    pose_timeout_s: float = param(
+        0.5, 'a line pose older than this means vision lost [s]', 0.01, 10.0
+    )
+    sonar_timeout_s: float = param(
+        1.0, 'a range older than this is stale; sonars report every 0.375 s [s]', 0.01, 10.0
+    )
+    lost_speed_fraction: float = param(0.2, 'speed fraction while vision is lost', 0.0, 1.0)
+    blind_speed_fraction: float = param(
+        0.3, 'speed fraction cap while any sonar is stale or silent', 0.0, 1.0
+    )
+    lost_timeout_s: float = param(3.0, 'stop after vision has been lost this long [s]', 0.0, 60.0)
+    stop_distance_m: float = param(0.8, 'any echo nearer than this stops the cart [m]', 0.0, 5.0)
+    sonar_names: list[str] = param(NAMES, 'sonar names; topics sonar/<name>; empty = no sonars')
+    diagnostics_period_s: float = param(1.0, 'diagnostics period [s]', 0.1, 60.0)
 
 
 class Situation(enum.Enum):
