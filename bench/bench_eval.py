@@ -1,5 +1,6 @@
-"""Closed-loop evaluation: real-time factor in process and with separate processes, wall seconds
-per course, peak memory per node process and for the whole graph, memory growth over a long run.
+"""Closed-loop evaluation: real-time factor in process (and held to one core) and with separate
+processes, what each node's callbacks cost per simulated second, wall seconds per course, peak
+memory per node process and for the whole graph, memory growth over a long run.
 
 AGV_BENCH_EVAL_LONG_S sets the sim time of the memory-growth run (default 300 s; the issue's hour
 is ``3600``). Separate processes use ``ros2 run`` when agv_eval is installed (scripts/bench after
@@ -11,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -65,12 +67,52 @@ def _loop_course(tmp: Path, sim_s: float) -> Path:
     return path
 
 
+_ONE_CORE = """
+import json, os, sys
+os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+from agv_eval.course import find_course, load_course
+from agv_eval.runner import run_in_process
+course = load_course(find_course('curved'))
+run_in_process(course, 'fuzzy', 0)  # the first run loads the compiled kernels
+print(json.dumps(run_in_process(course, 'fuzzy', 0).real_time_factor))
+"""
+
+
+def _one_core_rtf() -> float:
+    """The curved run's real-time factor in a process held to one core (DDS threads too)."""
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    out = subprocess.run(
+        [sys.executable, '-c', _ONE_CORE], env=env, capture_output=True, text=True, check=True
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def _node_costs() -> Iterator[Figure]:
+    """Each node's callbacks per simulated second on the curved path, and what is left over."""
+    from callback_costs import timed_callbacks
+
+    course = load_course(find_course('curved'))
+    with timed_callbacks() as costs:
+        r = run_in_process(course, 'fuzzy', 0)
+    sim = r.log.meta['sim_s']
+    total = 0.0
+    for node, (s, n) in sorted(costs.per_node().items(), key=lambda kv: -kv[1][0]):
+        total += s
+        yield Figure(f'eval.node_cost.{node}', s / sim * 1e3, 'ms/sim-s')
+        yield Figure(f'eval.node_calls.{node}', n / sim, 'calls/sim-s')
+    yield Figure('eval.node_cost.all_callbacks', total / sim * 1e3, 'ms/sim-s')
+    yield Figure('eval.node_cost.executor_dds_startup', (r.wall_s - total) / sim * 1e3, 'ms/sim-s')
+    yield Figure('eval.node_cost.wall', r.wall_s / sim * 1e3, 'ms/sim-s')
+
+
 def run() -> Iterator[Figure]:
     for name in ('curved', 'extreme'):
         r = run_in_process(load_course(find_course(name)), 'fuzzy', 0)
         yield Figure(f'eval.in_process.{name}.real_time_factor', r.real_time_factor, 'x')
         yield Figure(f'eval.in_process.{name}.wall', r.wall_s, 's')
         yield Figure(f'eval.in_process.{name}.sim', r.log.meta['sim_s'], 's')
+    yield Figure('eval.in_process.curved.real_time_factor_one_core', _one_core_rtf(), 'x')
+    yield from _node_costs()
     launcher = _launcher()
     with tempfile.TemporaryDirectory(prefix='bench_eval_') as tmp:
         course = load_course(find_course('curved'))

@@ -1,4 +1,5 @@
-"""Vision figures: tracker frames/s (two windows, 640x480, one core), renderer frames/s, and the
+"""Vision figures: tracker frames/s (two windows, 640x480, one core), renderer frames/s and
+milliseconds per frame (with sensor noise, on a straight and a curved line), and the
 image-to-line/pose latency through DDS in one process (p50, p99)."""
 
 from __future__ import annotations
@@ -47,12 +48,14 @@ def _tracker_fps(frames: list[np.ndarray]) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def _renderer_fps(renderer: CameraRenderer) -> float:
-    n = 40
-    t0 = time.perf_counter()
+def _render_ms(renderer: CameraRenderer, n: int = 300) -> np.ndarray:
+    """Wall time of each of ``n`` frames [ms], the cart driving along x."""
+    out = np.empty(n)
     for k in range(n):
-        renderer.render(Pose3D.planar(5.0 + 0.05 * k, 0.0, 0.0), k / 30.0)
-    return n / (time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        renderer.render(Pose3D.planar(0.5 + 0.02 * k, 0.0, 0.0), k / 30.0)
+        out[k] = (time.perf_counter() - t0) * 1e3
+    return out
 
 
 def _latency_s(frames: list[np.ndarray], n: int = 300) -> np.ndarray:
@@ -120,7 +123,12 @@ def run() -> Iterator[Figure]:
         renderer = CameraRenderer(CameraConfig(), load_world(WORLD))
         frames = _frames(renderer, 8)
         yield Figure('vision.tracker_fps_two_windows_640x480', _tracker_fps(frames), 'frames/s')
-        yield Figure('vision.renderer_fps_640x480', _renderer_fps(renderer), 'frames/s')
+        ms = _render_ms(renderer)
+        yield Figure('vision.renderer_fps_640x480', 1e3 / ms.mean(), 'frames/s')
+        yield Figure('vision.render_640x480_noise_median', float(np.median(ms)), 'ms/frame')
+        curved = ROOT / 'ros2_ws' / 'src' / 'agv_eval' / 'config' / 'courses' / 'curved.yaml'
+        ms = _render_ms(CameraRenderer(CameraConfig(), load_world(curved)))
+        yield Figure('vision.render_640x480_noise_curved_median', float(np.median(ms)), 'ms/frame')
         lat = _latency_s(frames)
         yield Figure('vision.image_to_pose_latency_p50', float(np.percentile(lat, 50)) * 1e3, 'ms')
         yield Figure('vision.image_to_pose_latency_p99', float(np.percentile(lat, 99)) * 1e3, 'ms')

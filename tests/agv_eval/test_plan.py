@@ -14,7 +14,7 @@ from agv_eval.course import find_course, load_course
 from agv_eval.errors import UnknownControllerError
 from agv_eval.graph import cli_overrides, plan_graph
 from agv_eval.registry import CONTROLLERS, available, controller, params_file
-from agv_eval.report import format_eta, summarise, write_report
+from agv_eval.report import summarise, write_report
 from agv_eval.runner import launch_argv
 
 
@@ -96,11 +96,6 @@ def test_a_baseline_is_available_or_says_why_not(name: str):
         assert why is not None and 'import' in why
     elif why is not None:
         pytest.skip(f'{name}: {why}')
-
-
-def test_eta_is_the_mean_time_per_run_times_the_runs_left():
-    assert format_eta(0, 4, 0.0) == '0/4, estimating'
-    assert format_eta(2, 6, 20.0) == '2/6, 20 s elapsed, about 40 s left'
 
 
 def _row(course, ctrl, seed, success, rms):

@@ -73,8 +73,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from agv_eval.report import sweep, write_report
-    from agv_eval.runner import run_in_process
+    from agv_eval.report import write_report
+    from agv_eval.sweep import sweep
 
     paths = [find_course(c) for c in args.courses] if args.courses else shipped_courses()
     courses = [load_course(p) for p in paths]
@@ -93,13 +93,26 @@ def _report(args: argparse.Namespace) -> int:
         args.controllers,
         range(args.seeds),
         Path(args.out),
-        lambda co, c, s: run_in_process(co, c, s),
+        jobs=args.jobs,
+        ray_address=args.ray_address,
         reuse=args.reuse,
+        run_timeout_s=args.run_timeout,
     )
     path = write_report(rows, Path(args.out), courses)
     print(f'report: {path}', file=sys.stderr)
     print(path)
     return 0
+
+
+def _positive(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        msg = f'expected a whole number of at least 1, got {text!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,6 +138,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--courses', nargs='*', default=[])
     p.add_argument('--controllers', nargs='*', default=sorted(CONTROLLERS))
     p.add_argument('--seeds', type=int, default=3, help='seeds 0..N-1')
+    p.add_argument(
+        '--jobs', type=_positive, default=None, help='runs at once (default: every CPU of Ray)'
+    )
+    p.add_argument(
+        '--ray-address',
+        default=None,
+        help='join this Ray cluster (e.g. 10.0.0.5:6379, or auto) instead of a local Ray',
+    )
+    p.add_argument(
+        '--run-timeout',
+        type=float,
+        default=None,
+        help='wall seconds before a run counts as hung (default: 120 + 4 x its sim time)',
+    )
     p.add_argument('--reuse', action='store_true', help='keep runs whose metrics.json exists')
     p.add_argument(
         '--existing',
@@ -138,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     except EvalError as err:
         print(f'agv_eval: {err}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('agv_eval: interrupted; every run was cancelled', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':

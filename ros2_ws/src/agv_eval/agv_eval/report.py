@@ -1,4 +1,4 @@
-"""Sweeps over courses x controllers x seeds, and the Table-1-style markdown report.
+"""Each run's files, and the Table-1-style markdown report of a sweep (``agv_eval.sweep``).
 
 Each run's results live in ``<out>/<course>/<controller>/seed<N>/`` (metrics.json, plots, and the
 run log); the report aggregates whatever metrics.json files the sweep produced, so it can be
@@ -9,16 +9,12 @@ from __future__ import annotations
 
 import json
 import math
-import sys
-import time
-from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 from agv_eval.course import Course
-from agv_eval.errors import EvalError
 
-__all__ = ['format_eta', 'run_dir', 'summarise', 'sweep', 'write_report', 'write_run']
+__all__ = ['run_dir', 'summarise', 'write_report', 'write_run']
 
 
 def run_dir(out_root: Path, course: str, controller: str, seed: int) -> Path:
@@ -46,65 +42,6 @@ def write_run(result: Any, course: Course, out: Path, keep_log: bool = True) -> 
 
 def _json_default(v: Any) -> Any:
     return float(v) if isinstance(v, int | float) else str(v)
-
-
-def format_eta(done: int, total: int, elapsed_s: float) -> str:
-    """'3/10, 41 s elapsed, about 96 s left' (the estimate from the mean wall time so far)."""
-    if done == 0:
-        return f'0/{total}, estimating'
-    left = elapsed_s / done * (total - done)
-    return f'{done}/{total}, {elapsed_s:.0f} s elapsed, about {left:.0f} s left'
-
-
-def sweep(
-    courses: list[Course],
-    controllers: list[str],
-    seeds: Iterable[int],
-    out_root: Path,
-    run: Callable[[Course, str, int], Any],
-    *,
-    reuse: bool = False,
-    progress: TextIO = sys.stderr,
-) -> list[dict[str, Any]]:
-    """Every course x controller x seed; an unavailable controller is skipped with its reason."""
-    from agv_eval.registry import available
-
-    seeds = list(seeds)
-    skipped = {c: why for c in controllers if (why := available(c))}
-    for c, why in skipped.items():
-        print(f'sweep: skipping controller {c}: {why}', file=progress)
-    todo = [(co, c, s) for co in courses for c in controllers if c not in skipped for s in seeds]
-    rows: list[dict[str, Any]] = []
-    t0 = time.monotonic()
-    ran = 0
-    for i, (course, ctrl, seed) in enumerate(todo):
-        out = run_dir(out_root, course.name, ctrl, seed)
-        mfile = out / 'metrics.json'
-        if reuse and mfile.is_file():
-            rows.append(json.loads(mfile.read_text()))
-            continue
-        print(f'sweep: {course.name} / {ctrl} / seed {seed} ...', file=progress, flush=True)
-        try:
-            result = run(course, ctrl, seed)
-            write_run(result, course, out)
-            rows.append(json.loads(mfile.read_text()))
-            m = result.metrics
-            print(
-                f'sweep: {course.name} / {ctrl} / seed {seed}: '
-                f'{"success" if m["success"] else "FAIL"}, rms {m["rms_cross_track_m"]:.3f} m, '
-                f'RTF {result.real_time_factor:.2f}',
-                file=progress,
-            )
-        except EvalError as err:
-            print(f'sweep: {course.name} / {ctrl} / seed {seed}: error: {err}', file=progress)
-            rows.append(
-                {'course': course.name, 'controller': ctrl, 'seed': seed, 'error': str(err)}
-            )
-        ran += 1
-        remaining = len(todo) - i - 1
-        el = time.monotonic() - t0
-        print(f'sweep: {format_eta(ran, ran + remaining, el)}', file=progress, flush=True)
-    return rows
 
 
 _COLUMNS = [

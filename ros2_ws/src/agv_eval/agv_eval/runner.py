@@ -66,8 +66,8 @@ def _finish(log: RunLog, course: Course, wall_s: float, rss: dict[str, float]) -
     crossed = sum(v for k, v in log.dropped.items() if k.endswith('_backwards'))
     if crossed > 10:
         msg = (
-            f'{course.name}: {crossed} samples went back in time: another graph shares '
-            f'ROS_DOMAIN_ID {os.environ.get("ROS_DOMAIN_ID", "0")}; give each run its own'
+            f'{course.name}: {crossed} samples went back in time: another graph shares its DDS '
+            f'domain; give each run its own'
         )
         raise RunError(msg)
     if len(log.truth) == 0:
@@ -90,10 +90,12 @@ def run_in_process(
     stall_timeout_s: float = 60.0,
     extra: dict[str, dict[str, Any]] | None = None,
     monitor: Callable[[float], None] | None = None,
+    domain_id: int | None = None,
 ) -> RunResult:
     """Run the graph in this process; ``extra`` adds overrides per node name (e.g. camera),
-    ``monitor`` is called with the sim time [s] after every executor turn (benchmarks). A graph
-    whose sim time moves on less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
+    ``monitor`` is called with the sim time [s] after every executor turn (benchmarks), and
+    ``domain_id`` is the DDS domain (default: ROS_DOMAIN_ID). A graph whose sim time moves on
+    less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
@@ -105,7 +107,9 @@ def run_in_process(
     node_class(spec)  # fails early, naming the controller, if its package is missing
     plan = plan_graph(course, spec, seed, lockstep=lockstep)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
+    if domain_id is None:
+        domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    rclpy.init(context=ctx, domain_id=domain_id)
     executor = make_executor(ctx, 'events')
     nodes: list[Any] = []
     wall0 = time.monotonic()

@@ -29,6 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from agv_common.config import param, validate
 from agv_common.errors import ConfigError
+from agv_sim.coverage import Coverage
+from agv_sim.image_noise import GaussianNoise
 from agv_sim.world import Line, World
 
 __all__ = [
@@ -208,16 +210,27 @@ class CameraRenderer:
             msg = f"CameraConfig.encoding: 'mono8' or 'bgr8', got {cfg.encoding!r}"
             raise ConfigError(msg)
         self.events = parse_loss_script(cfg.loss_script)
-        self._rng = np.random.default_rng(cfg.seed)
         h, w = self.camera.shape
         self._line_pts, self._line_arc = _densify(world.line, 0.02)
         self._normals = _normals(self._line_pts)
+        self._line_painted = world.line.painted(self._line_arc)
         # Uneven brightness: radial vignetting times a left-right ramp, fixed per camera.
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
         r2 = ((xx - w / 2) / (w / 2)) ** 2 + ((yy - h / 2) / (h / 2)) ** 2
         ramp = 1.0 + cfg.brightness_gradient * (xx / max(w - 1, 1) - 0.5) * 2.0
         self._gain = ((1.0 - cfg.vignetting * r2 / 2.0) * ramp).astype(np.float32)
-        self._noise = np.empty((h, w), np.float32)
+        self._noise = GaussianNoise(cfg.noise_std, cfg.seed)
+        line_level, ground_level = self._levels()
+        ground = self._gain * np.float32(ground_level)
+        if cfg.blur_sigma_px > 0.0:
+            ground = cv2.GaussianBlur(ground, (0, 0), cfg.blur_sigma_px)
+        self._ground_blurred = ground
+        self._paint_gain = self._gain * np.float32(line_level - ground_level)
+        self._corner_index = np.array([0, w - 1, (h - 1) * w, h * w - 1])
+        self._cover = Coverage((h, w))
+        self._unit_gain = np.ones((h, w), np.float32)
+        self._paint = np.zeros((h, w), np.float32)
+        self._paint_box: tuple[slice, slice] = (slice(0, 0), slice(0, 0))  # non-zero in _paint
 
     def ground_points(
         self, pose: Pose3D, pixels: NDArray[np.intp] | None = None
@@ -270,17 +283,37 @@ class CameraRenderer:
 
     def render(self, pose: Pose3D, t_s: float = 0.0) -> NDArray[np.uint8]:
         """One frame, (H, W) uint8 for mono8 or (H, W, 3) for bgr8; ``t_s`` drives the script."""
-        h, w = self.camera.shape
         cfg = self.cfg
         event = self.active_event(t_s)
-        line_level = cfg.bright_level if self.world.line.bright else cfg.dark_level
-        ground_level = cfg.dark_level if self.world.line.bright else cfg.bright_level
+        polys = None if event or self.world.terrain.hills else self._outlines_planar(pose)
+        if polys is not None:
+            # Blur is linear: blur(gain (g + (l - g) c)) = blur(gain g) + blur(gain (l - g) c),
+            # and the first term is the same every frame.
+            out = self._noise.compose(self._ground_blurred, self._paint_planar(polys))
+        else:
+            out = self._noise.compose(self._render_general(pose, t_s, event))
+        if cfg.encoding == 'bgr8':
+            return cv2.cvtColor(out, cv2.COLOR_GRAY2BGR)
+        return out
+
+    def _levels(self) -> tuple[float, float]:
+        """Grey levels (line, ground)."""
+        cfg = self.cfg
+        if self.world.line.bright:
+            return cfg.bright_level, cfg.dark_level
+        return cfg.dark_level, cfg.bright_level
+
+    def _render_general(self, pose: Pose3D, t_s: float, event: str | None) -> NDArray[np.float32]:
+        """The noiseless frame by per-pixel rays (hills, sky, haze) or with a scripted event."""
+        h, w = self.camera.shape
+        cfg = self.cfg
+        line_level, ground_level = self._levels()
         if event == 'blank':
             img = np.full((h, w), 5.0, np.float32)
         else:
-            cover = None if self.world.terrain.hills else self._coverage_planar(pose)
-            if cover is not None:
-                img = ground_level + (line_level - ground_level) * cover
+            planar = None if self.world.terrain.hills else self._coverage_planar(pose)
+            if planar is not None:
+                img = ground_level + (line_level - ground_level) * planar
             else:
                 xy, hit = (
                     self._ground_interpolated(pose)
@@ -290,7 +323,7 @@ class CameraRenderer:
                 cover = self._coverage(xy, hit).reshape(h, w)
                 img = ground_level + (line_level - ground_level) * cover
                 img[~hit.reshape(h, w)] = 0.5 * (cfg.bright_level + cfg.dark_level)  # haze, sky
-            img *= self._gain
+            img = img.astype(np.float32) * self._gain
             if event == 'occlude':  # something in front of the lens: the lower 60 % goes dark
                 img[int(0.4 * h) :, :] = 15.0
             elif event == 'glare':  # a saturated blob drifting over the image
@@ -298,43 +331,43 @@ class CameraRenderer:
                 cv2.ellipse(img, (cx, int(0.6 * h)), (w // 4, h // 5), 0, 0, 360, 255.0, -1)
         if cfg.blur_sigma_px > 0.0:
             img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)
-        if cfg.noise_std > 0.0:
-            self._noise[:] = self._rng.standard_normal((h, w), dtype=np.float32)
-            img = img + cfg.noise_std * self._noise
-        out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
-        if cfg.encoding == 'bgr8':
-            return cv2.cvtColor(out, cv2.COLOR_GRAY2BGR)
-        return out
+        return img
 
-    def _raster(self, bound: Array) -> tuple[NDArray[np.uint8], Array, float] | None:
-        """The painted line in view drawn top-down: (raster, world xy of cell (0, 0), cell [m]),
-        or None when no paint is near the ground points ``bound`` (M, 2) that bound the view."""
+    def _paint_polygons(self, bound: Array) -> list[Array]:
+        """World (x, y) outlines of the painted line near the ground points ``bound`` (M, 2)
+        that bound the view, one closed polygon per painted run (dashes honoured)."""
         if len(bound) == 0:
-            return None
+            return []
         half = self.world.line.width_m / 2.0
         lo = bound.min(axis=0) - 0.05
         hi = bound.max(axis=0) + 0.05
         near = np.all((self._line_pts >= lo - half) & (self._line_pts <= hi + half), axis=1)
-        painted = near & self.world.line.painted(self._line_arc)
-        if not painted.any():
+        painted = near & self._line_painted
+        polys = []
+        for run in _runs(painted):
+            p = self._line_pts[run]
+            n = self._normals[run]
+            polys.append(np.concatenate([p + half * n, (p - half * n)[::-1]]))
+        return polys
+
+    def _raster(self, bound: Array) -> tuple[NDArray[np.uint8], Array, float] | None:
+        """The painted line in view drawn top-down: (raster, world xy of cell (0, 0), cell [m]),
+        or None when no paint is near the ground points ``bound`` (M, 2) that bound the view."""
+        polys = self._paint_polygons(bound)
+        if not polys:
             return None
         # The raster only spans the painted part in view: fine cells at little cost.
-        lo = np.maximum(lo, self._line_pts[painted].min(axis=0) - half - 0.05)
-        hi = np.minimum(hi, self._line_pts[painted].max(axis=0) + half + 0.05)
+        pts = np.concatenate(polys)
+        lo = np.maximum(bound.min(axis=0), pts.min(axis=0)) - 0.05
+        hi = np.minimum(bound.max(axis=0), pts.max(axis=0)) + 0.05
         span = np.maximum(hi - lo, 0.01)
         res = self.cfg.raster_m
         if span[0] * span[1] / (res * res) > _MAX_RASTER_CELLS:  # keep memory bounded
             res = math.sqrt(span[0] * span[1] / _MAX_RASTER_CELLS)
         nx, ny = math.ceil(span[0] / res) + 1, math.ceil(span[1] / res) + 1
         raster = np.zeros((ny, nx), np.uint8)
-        polys = []
-        for run in _runs(painted):
-            p = self._line_pts[run]
-            n = self._normals[run]
-            edge = np.concatenate([p + half * n, (p - half * n)[::-1]])
-            polys.append(np.round((edge - lo) / res * 16.0).astype(np.int32))
-        if polys:
-            cv2.fillPoly(raster, polys, 255, lineType=cv2.LINE_AA, shift=4)
+        fixed = [np.round((p - lo) / res * 16.0).astype(np.int32) for p in polys]
+        cv2.fillPoly(raster, fixed, 255, lineType=cv2.LINE_AA, shift=4)
         return raster, lo, res
 
     def _coverage(self, xy: Array, hit: NDArray[np.bool_]) -> NDArray[np.float32]:
@@ -359,32 +392,61 @@ class CameraRenderer:
         )
         return cover.reshape(-1).astype(np.float32) / 255.0
 
-    def _coverage_planar(self, pose: Pose3D) -> NDArray[np.float32] | None:
-        """The same coverage by one perspective warp, for ground without hills.
+    def _outlines_planar(self, pose: Pose3D) -> list[Array] | None:
+        """The painted line's outlines in pixel coordinates, for ground without hills.
 
-        A plane's points map to image pixels by a homography, so the raster can be warped into
-        the image with ``cv2.warpPerspective`` instead of intersecting every pixel's ray: several
-        times faster, identical up to interpolation. None where the view is not entirely ground
-        within range (the horizon or the haze is in the image); the per-pixel path handles that.
+        A plane maps to the image by a homography H = K R^T [e1 e2 -C] (the plane's
+        z = sx x + sy y folded into its columns), so the outlines are projected instead of
+        intersecting every pixel's ray. None where the view is not entirely ground within range
+        (the horizon or the haze is in the image; for a plane exactly when an image corner
+        misses) or an outline reaches behind the camera: the per-pixel path handles those.
         """
-        idx = self.camera.sparse_index
-        xy, hit = self.ground_points(pose, idx)
+        xy, hit = self.ground_points(pose, self._corner_index)
         if not hit.all():
             return None
-        h, w = self.camera.shape
-        corners = np.array([0, w - 1, (h - 1) * w, h * w - 1])
-        pos = np.searchsorted(idx, corners)
-        drawn = self._raster(xy)
-        if drawn is None:
-            return np.zeros((h, w), np.float32)
-        raster, lo, res = drawn
-        src = ((xy[pos] - lo) / res).astype(np.float32)
-        dst = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]], np.float32)
-        hom = cv2.getPerspectiveTransform(src, dst)
-        cover = cv2.warpPerspective(
-            raster, hom, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
-        )
-        return cover.astype(np.float32) / 255.0
+        cam = self.camera
+        rot = pose.rotation @ cam.R_base_opt  # world <- optical
+        origin = pose.position + pose.rotation @ cam.t_base_opt
+        ter = self.world.terrain
+        plane = np.array([[1.0, 0.0, -origin[0]], [0.0, 1.0, -origin[1]], [0.0, 0.0, -origin[2]]])
+        plane[2, :2] = ter.slope_x, ter.slope_y
+        hom = cam.K @ rot.T @ plane
+        out = []
+        for p in self._paint_polygons(xy):
+            q = p @ hom[:, :2].T + hom[:, 2]
+            if not (q[:, 2] > 1e-3).all():
+                return None
+            out.append(q[:, :2] / q[:, 2:])
+        return out
+
+    def _coverage_planar(self, pose: Pose3D) -> NDArray[np.float32] | None:
+        """Fraction of paint in every pixel (exact area coverage), or None as above."""
+        polys = self._outlines_planar(pose)
+        if polys is None:
+            return None
+        cover = np.zeros(self.camera.shape, np.float32)
+        self._cover.fill(polys, self._unit_gain, cover)
+        return cover
+
+    def _paint_planar(self, polys: list[Array]) -> NDArray[np.float32]:
+        """gain x (line - ground) x coverage, blurred, in the reused buffer (zero elsewhere)."""
+        buf = self._paint
+        buf[self._paint_box] = 0.0
+        rows, cols = self._cover.fill(polys, self._paint_gain, buf)
+        self._paint_box = (rows, cols)
+        sigma = self.cfg.blur_sigma_px
+        if sigma > 0.0 and rows.stop > rows.start and cols.stop > cols.start:
+            # The blur spreads paint a kernel radius beyond it; reflected borders there are
+            # zero or the image's own border, so the box blurs as the whole image does.
+            m = math.ceil(4.0 * sigma) + 1
+            h, w = buf.shape
+            box = (
+                slice(max(rows.start - m, 0), min(rows.stop + m, h)),
+                slice(max(cols.start - m, 0), min(cols.stop + m, w)),
+            )
+            buf[box] = cv2.GaussianBlur(buf[box], (0, 0), sigma)
+            self._paint_box = box
+        return buf
 
 
 def _densify(line: Line, step_m: float) -> tuple[Array, Array]:

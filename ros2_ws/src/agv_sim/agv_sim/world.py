@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -72,30 +73,52 @@ class Line:
     dash_on_m: float = 0.0  # 0: solid
     dash_off_m: float = 0.0
 
-    @property
+    @cached_property
     def arclength(self) -> Array:
         """Cumulative length at each vertex [m]."""
         d = np.hypot(*np.diff(self.points, axis=0).T)
         return np.concatenate([[0.0], np.cumsum(d)])
 
+    @cached_property
+    def _segments(self) -> tuple[Any, Array, Array, Array, float]:
+        """A k-d tree of the vertices, segment starts, vectors, squared lengths, half the
+        longest segment: built once, so projecting costs log(N), not N, per point."""
+        from scipy.spatial import cKDTree
+
+        seg = np.diff(self.points, axis=0)
+        len2 = np.maximum((seg**2).sum(axis=1), 1e-12)
+        half = 0.5 * float(np.sqrt(len2.max()))
+        return cKDTree(self.points), self.points[:-1], seg, len2, half
+
     def project(self, xy: ArrayLike) -> tuple[Array, Array, Array]:
         """For points (M, 2): signed lateral distance [m] (positive: point left of the line's
-        direction), the line's heading there [rad], and the arclength of the foot [m]."""
+        direction), the line's heading there [rad], and the arclength of the foot [m].
+
+        The nearest segment (the first of equals) has an end within d + L/2 of the point, d the
+        distance to the nearest vertex and L the longest segment: only those are measured.
+        """
         p = np.atleast_2d(np.asarray(xy, dtype=float))
-        a = self.points[:-1]
-        seg = np.diff(self.points, axis=0)
-        seg_len2 = np.maximum((seg**2).sum(axis=1), 1e-12)
-        rel = p[:, None, :] - a[None, :, :]
-        t = np.clip((rel * seg[None]).sum(axis=2) / seg_len2[None], 0.0, 1.0)
-        foot = a[None] + t[..., None] * seg[None]
-        d2 = ((p[:, None, :] - foot) ** 2).sum(axis=2)
-        k = np.argmin(d2, axis=1)
-        idx = np.arange(len(p))
-        s = seg[k]
-        cross = s[:, 0] * rel[idx, k, 1] - s[:, 1] * rel[idx, k, 0]
-        dist = np.sqrt(d2[idx, k]) * np.where(cross >= 0.0, 1.0, -1.0)
+        tree, start, seg, len2, half = self._segments
+        d0, _ = tree.query(p)
+        near = tree.query_ball_point(p, d0 * (1.0 + 1e-9) + half + 1e-9)
+        owner = np.repeat(np.arange(len(p)), [len(v) for v in near])
+        verts = np.concatenate([np.asarray(v, dtype=np.intp) for v in near])
+        cand = np.concatenate([verts - 1, verts])
+        owner = np.concatenate([owner, owner])
+        ok = (cand >= 0) & (cand < len(seg))
+        cand, owner = cand[ok], owner[ok]
+        q = p[owner]
+        a, s = start[cand], seg[cand]
+        rel = q - a
+        t = np.clip((rel * s).sum(axis=1) / len2[cand], 0.0, 1.0)
+        d2 = ((q - (a + t[:, None] * s)) ** 2).sum(axis=1)
+        order = np.lexsort((cand, d2, owner))
+        first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+        k, t, rel, s = cand[first], t[first], rel[first], s[first]
+        cross = s[:, 0] * rel[:, 1] - s[:, 1] * rel[:, 0]
+        dist = np.sqrt(d2[first]) * np.where(cross >= 0.0, 1.0, -1.0)
         heading = np.arctan2(s[:, 1], s[:, 0])
-        arc = self.arclength[k] + t[idx, k] * np.sqrt(seg_len2[k])
+        arc = self.arclength[k] + t * np.sqrt(len2[k])
         return dist, heading, arc
 
     def painted(self, arc: ArrayLike) -> NDArray[np.bool_]:
