@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -68,6 +69,8 @@ class RunLoggerNode(Node):
         self.done = False
         self.log: RunLog | None = None
         self._wall_first: float | None = None  # wall time of the first ground truth [s]
+        self._unchecked: list[tuple[float, float, float]] = []  # (t, x, y) not yet projected
+        self._check_every_s = min(0.5, self.cfg.linger_s / 2.0)
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 50)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joints, 50)
@@ -86,13 +89,24 @@ class RunLoggerNode(Node):
         if self._wall_first is None:
             self._wall_first = time.monotonic()
         if self.completed_at is None:
-            _, _, arc = self.course.world.line.project([[p.position.x, p.position.y]])
-            if arc[0] >= self._end_arc:
-                self.completed_at = t
+            self._unchecked.append((t, p.position.x, p.position.y))
+            if t - self._unchecked[0][0] >= self._check_every_s:
+                self._check_completion()
         if t >= self.duration_s or (
             self.completed_at is not None and t >= self.completed_at + self.cfg.linger_s
         ):
             self.finish()
+
+    def _check_completion(self) -> None:
+        """Project the samples since the last check at once (one sample at a time costs about
+        70 us) and note the first at the line's end. Checks come at most half ``linger_s``
+        apart, so completion is known before the run must end for it."""
+        rows = np.array(self._unchecked)
+        self._unchecked.clear()
+        _, _, arc = self.course.world.line.project(rows[:, 1:])
+        done = np.flatnonzero(arc >= self._end_arc)
+        if done.size:
+            self.completed_at = float(rows[done[0], 0])
 
     def _on_cmd(self, m: Twist) -> None:
         if not self.done:
@@ -117,6 +131,8 @@ class RunLoggerNode(Node):
         """Freeze and write the log (once); in a process of its own, then exit."""
         if self.log is None:
             self.done = True
+            if self.completed_at is None and self._unchecked:
+                self._check_completion()
             meta = {**self.meta, 'course_file': self.cfg.course}
             if self._wall_first is not None:
                 # Wall time from the first to the last ground truth: the run without start-up.

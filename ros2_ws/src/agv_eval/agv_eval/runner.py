@@ -300,10 +300,10 @@ def run_processes(
         if bag:
             recorder = NodeLaunch('agv_bag', 'recorder', 'agv_bag.recorder_node:RecorderNode')
             start(recorder, {'use_sim_time': True, 'output': bag})
-        # cart_sim's first step waits for the other processes' publishers; after that a
-        # participant silent this long is left out. Its first answer can lag while it loads (the
-        # fuzzy kernels compile after a fresh build): 5 s let sim time run on without it.
-        start(plan[0], {**plan[0].overrides, 'lockstep_timeout_s': 30.0})
+        # cart_sim's first step waits for the other processes' publishers (which exist once
+        # their nodes have loaded, compiled kernels included); after that a participant silent
+        # this long is left out.
+        start(plan[0], {**plan[0].overrides, 'lockstep_timeout_s': 5.0})
         deadline = time.monotonic() + 60.0
         while not (port_file.is_file() and port_file.read_text().strip()):
             if time.monotonic() > deadline or procs['cart_sim'].poll() is not None:

@@ -79,12 +79,16 @@ def default_rules_dir() -> Path:
 
 
 def load_engines(cfg: ControllerConfig) -> tuple[Engine, Engine, Engine]:
-    """Compile the line, curve and obstacle engines named by ``cfg`` (RuleBaseError if bad)."""
+    """Compile the line, curve and obstacle engines named by ``cfg`` (RuleBaseError if bad),
+    evaluated once each so that the first control step does not load the compiled kernel."""
     base = Path(cfg.rules_dir) if cfg.rules_dir else default_rules_dir()
-    return tuple(  # type: ignore[return-value]
+    engines = tuple(
         Engine(load_rulebase(p if Path(p).is_absolute() else base / p))
         for p in (cfg.line_rules, cfg.curve_rules, cfg.obstacle_rules)
     )
+    for e in engines:
+        e.evaluate({v.name: v.lo for v in e.rulebase.inputs})
+    return engines  # type: ignore[return-value]
 
 
 class Controller:

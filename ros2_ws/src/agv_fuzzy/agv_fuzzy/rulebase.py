@@ -340,6 +340,10 @@ def format_rule(rule: Rule) -> str:
 # ----------------------------------------------------------------------------- YAML
 
 
+# libyaml's loader where PyYAML was built with it (about 8x faster); both keep node positions.
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def _err(node: yaml.Node, where: str, what: str) -> RuleBaseError:
     return RuleBaseError(f'{where}:{node.start_mark.line + 1}: {what}')
 
@@ -408,7 +412,7 @@ def _variable(name: str, node: yaml.Node, where: str, output: bool) -> Variable:
 def loads_rulebase(text: str, where: str = '<string>') -> RuleBase:
     """Parse a rule base from YAML text; every error names ``where`` and the line."""
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = yaml.compose(text, Loader=_LOADER)
     except yaml.YAMLError as err:
         msg = f'{where}: not valid YAML: {err}'
         raise RuleBaseError(msg) from None

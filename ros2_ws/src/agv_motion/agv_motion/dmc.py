@@ -10,7 +10,6 @@ one that is not what its command should answer, marks the link for a reconnect.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import re
 from collections import deque
@@ -19,6 +18,7 @@ from typing import NamedTuple, Protocol
 
 import serial
 
+from agv_common.serial_port import close_port, open_port
 from agv_motion.errors import DmcProtocolError, TransportError
 
 __all__ = [
@@ -104,14 +104,13 @@ class Transport(Protocol):
 
 
 class SerialUrlTransport:
-    """pyserial's ``serial_for_url``: ``socket://host:port`` for Ethernet controllers (TCP),
-    ``/dev/ttyS0`` or ``/dev/ttyUSB0`` for RS-232, ``loop://`` for tests. One path serves all."""
+    """pyserial's ``serial_for_url`` (through ``agv_common.serial_port``): ``socket://host:port``
+    for Ethernet controllers (TCP), ``/dev/ttyS0`` or ``/dev/ttyUSB0`` for RS-232, ``loop://`` for
+    tests. One path serves all."""
 
     def __init__(self, url: str, baudrate: int = 115200, write_timeout_s: float = 0.5) -> None:
         try:
-            self._port = serial.serial_for_url(
-                url, baudrate=baudrate, timeout=0, write_timeout=write_timeout_s
-            )
+            self._port = open_port(url, baudrate=baudrate, timeout=0, write_timeout=write_timeout_s)
         except (serial.SerialException, OSError, ValueError) as err:
             msg = f'cannot open {url}: {err}'
             raise TransportError(msg) from None
@@ -131,8 +130,7 @@ class SerialUrlTransport:
             raise TransportError(msg) from None
 
     def close(self) -> None:
-        with contextlib.suppress(serial.SerialException, OSError):
-            self._port.close()
+        close_port(self._port)
 
 
 ReplyHandler = Callable[[Reply], None]

@@ -99,7 +99,7 @@ class CameraSimNode(Node):
         msg.height, msg.width = img.shape[:2]
         msg.encoding = self.cfg.encoding
         msg.step = msg.width * (3 if img.ndim == 3 else 1)
-        msg.data.frombytes(img.tobytes())
+        msg.data.frombytes(img)  # the buffer itself: tobytes() would copy 300 kB first
         self.pub.publish(msg)
         self.counts['frames'] += 1
 

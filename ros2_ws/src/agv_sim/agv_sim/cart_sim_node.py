@@ -109,14 +109,18 @@ class CartSimNode(Node):
         )
         self._started = not self.gate.topics
         self._announced = -math.inf  # wall time of the last /clock
-        for t in self.gate.topics:
-            # Best effort matches any publisher; only the arrival matters.
+        # Best effort matches any publisher; only the arrival matters, so the message stays
+        # serialized (an image is not converted to Python just to be dropped).
+        self._gate_subs = [
             self.create_subscription(
                 import_message(t.type_name),
                 t.topic,
                 lambda _msg, name=t.topic: self._heard(name),
                 qos_profile_sensor_data,
+                raw=True,
             )
+            for t in self.gate.topics
+        ]
         rtf = self.cfg.real_time_factor
         period = 0.0 if rtf == 0.0 else self._chunk * self.sim.dt / rtf
         if self.gate.topics and rtf == 0.0:
@@ -153,10 +157,16 @@ class CartSimNode(Node):
         self._publish_clock(now)
 
     def _start(self, now: float) -> bool:
-        """Whether lockstep may begin: every participant and start topic has a publisher, or the
-        wait has lasted ``lockstep_start_timeout_s``."""
-        topics = [t.topic for t in self.gate.topics] + list(self.cfg.lockstep_start_topics)
-        missing = [t for t in topics if self.count_publishers(t) == 0]
+        """Whether lockstep may begin: every participant's publisher is matched with this node's
+        subscription (seen in the graph is not enough: a first answer sent before the match is
+        lost, and the gate would wait it out) and every start topic has a publisher, or the wait
+        has lasted ``lockstep_start_timeout_s``."""
+        missing = [
+            t.topic
+            for t, sub in zip(self.gate.topics, self._gate_subs, strict=True)
+            if sub.get_publisher_count() == 0
+        ]
+        missing += [t for t in self.cfg.lockstep_start_topics if self.count_publishers(t) == 0]
         if missing and now - self._wall0 < self.cfg.lockstep_start_timeout_s:
             return False
         if missing:

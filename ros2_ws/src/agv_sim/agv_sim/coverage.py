@@ -119,7 +119,19 @@ def _compiled() -> Any:
 
         jit = numba.njit(cache=True, nogil=True, fastmath=True, boundscheck=False)
         _edge = jit(_edge_py)
-        _kernels = jit(_fill_py)
+        fill = jit(_fill_py)
+        # Compiled (or loaded from numba's cache) now, not on the first frame.
+        span = np.array([[3, -1]], np.int64)
+        tri = np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 0.5]])
+        fill(
+            np.zeros((1, 3)),
+            span,
+            tri,
+            np.array([0, 3]),
+            np.ones((1, 1), np.float32),
+            np.zeros((1, 1), np.float32),
+        )
+        _kernels = fill
     return _kernels
 
 

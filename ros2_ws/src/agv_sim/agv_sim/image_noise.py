@@ -52,7 +52,13 @@ def _compiled() -> Any:
     if _kernel is None:
         import numba
 
-        _kernel = numba.njit(cache=True, nogil=True, fastmath=True, boundscheck=False)(_compose_py)
+        kernel = numba.njit(cache=True, nogil=True, fastmath=True, boundscheck=False)(_compose_py)
+        # Compiled (or loaded from numba's cache) now, not on the first frame.
+        one = np.zeros(1, np.float32)
+        kernel(
+            one, one, np.zeros(1, np.uint64), np.zeros(_LEVELS, np.float32), np.zeros(1, np.uint8)
+        )
+        _kernel = kernel
     return _kernel
 
 

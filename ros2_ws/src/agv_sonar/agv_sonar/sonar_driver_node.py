@@ -10,7 +10,6 @@ published depends on sim time alone (reproducible runs). All parsing and bookkee
 
 from __future__ import annotations
 
-import contextlib
 import sys
 from typing import Any
 
@@ -21,6 +20,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.serial_port import close_port, open_port
 from agv_sonar.driver import Link, SonarDriver, SonarDriverConfig
 
 __all__ = ['SonarDriverNode', 'main']
@@ -48,10 +48,7 @@ class SonarDriverNode(Node):
 
     def _open(self, now_s: float) -> None:
         try:
-            port = serial.serial_for_url(
-                self.cfg.port_url, baudrate=self.cfg.baud, timeout=0, do_not_open=True
-            )
-            port.open()
+            port = open_port(self.cfg.port_url, baudrate=self.cfg.baud, timeout=0)
         except (serial.SerialException, OSError, ValueError) as err:
             delay = self.link.failed(now_s, str(err))
             self.get_logger().warning(
@@ -66,8 +63,7 @@ class SonarDriverNode(Node):
 
     def _close(self, now_s: float, reason: str) -> None:
         if self.port is not None:
-            with contextlib.suppress(serial.SerialException, OSError):
-                self.port.close()
+            close_port(self.port)
             self.port = None
         delay = self.link.failed(now_s, reason)
         self.get_logger().warning(
@@ -114,7 +110,7 @@ class SonarDriverNode(Node):
 
     def destroy_node(self) -> None:
         if self.port is not None:
-            self.port.close()
+            close_port(self.port)
             self.port = None
         super().destroy_node()
 
