@@ -21,6 +21,7 @@ class Costs:
     def __init__(self) -> None:
         self.seconds: defaultdict[str, float] = defaultdict(float)
         self.calls: defaultdict[str, int] = defaultdict(int)
+        self.durations: defaultdict[str, list[float]] = defaultdict(list)  # per call [s]
 
     def per_node(self) -> dict[str, tuple[float, int]]:
         """node -> (seconds, calls), summed over its callbacks."""
@@ -46,8 +47,10 @@ def timed_callbacks() -> Iterator[Costs]:
             try:
                 return cb(*args)
             finally:
-                costs.seconds[key] += time.perf_counter() - t0
+                dt = time.perf_counter() - t0
+                costs.seconds[key] += dt
                 costs.calls[key] += 1
+                costs.durations[key].append(dt)
 
         return timed
 

@@ -19,6 +19,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from agv_common.config import param
@@ -67,6 +68,7 @@ class RunLoggerNode(Node):
         self.rec = Recorder()
         self.completed_at: float | None = None
         self.done = False
+        self.finished = Future()  # done once the log is frozen: an executor can spin until then
         self.log: RunLog | None = None
         self._wall_first: float | None = None  # wall time of the first ground truth [s]
         self._unchecked: list[tuple[float, float, float]] = []  # (t, x, y) not yet projected
@@ -138,6 +140,7 @@ class RunLoggerNode(Node):
                 # Wall time from the first to the last ground truth: the run without start-up.
                 meta['wall_run_s'] = round(time.monotonic() - self._wall_first, 3)
             self.log = self.rec.freeze(meta)
+            self.finished.set_result(self.log)
             if self.cfg.out_file:
                 self.log.save(self.cfg.out_file)
                 self.get_logger().info(f'run log written to {self.cfg.out_file}')

@@ -93,7 +93,7 @@ def run_in_process(
     domain_id: int | None = None,
 ) -> RunResult:
     """Run the graph in this process; ``extra`` adds overrides per node name (e.g. camera),
-    ``monitor`` is called with the sim time [s] after every executor turn (benchmarks), and
+    ``monitor`` is called with the sim time [s] at least every 0.25 s of wall time (benchmarks), and
     ``domain_id`` is the DDS domain (default: ROS_DOMAIN_ID). A graph whose sim time moves on
     less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
     import rclpy
@@ -173,7 +173,9 @@ def run_in_process(
                     f'timeouts {sim_node.gate.timeouts})'
                 )
                 raise RunError(msg)
-            executor.spin_once(timeout_sec=0.01)
+            # In C++ until the log is done or 0.25 s have passed: a Python turn per callback
+            # cost 7 % of a run.
+            executor.spin_until_future_complete(logger.finished, timeout_sec=0.25)
             if monitor is not None:
                 monitor(sim.time_s)
         log = logger.finish()
