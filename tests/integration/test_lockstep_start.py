@@ -1,5 +1,6 @@
-"""cart_sim in lockstep: it starts when every participant has a publisher and, while it waits for
-an answer, repeats /clock so a late subscriber learns the time it has to answer."""
+"""cart_sim in lockstep: it starts when every participant's publisher is matched with its
+subscription and, while it waits for an answer, repeats /clock so a late subscriber learns the
+time it has to answer."""
 
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ def test_lockstep_waits_for_the_graph_then_repeats_clock_until_answered() -> Non
         assert sim.sim.time_s == 0.0 and not clocks
         answer = probe.create_publisher(Empty, 'answer', 10)
         assert g.spin_until(lambda: sim.sim.time_s > 0.0, 10.0)  # connected: it starts at once
+        assert sim._gate_subs[0].get_publisher_count() == 1  # matched, so no answer is lost
         assert time.monotonic() - t_end < 5.0
         # Answered t = 0 by starting; due again at 0.02 s, which nobody answers: /clock repeats.
         assert g.spin_until(lambda: clocks.count(sim.sim.time_s) >= 3, 5.0)
