@@ -100,9 +100,17 @@ def _node_costs() -> Iterator[Figure]:
         total += s
         yield Figure(f'eval.node_cost.{node}', s / sim * 1e3, 'ms/sim-s')
         yield Figure(f'eval.node_calls.{node}', n / sim, 'calls/sim-s')
+    # The controller core's step (what fuzzy.node_step_median_us times in an idle node), and
+    # its whole timer callback (the step, the Twist and its publication), in the closed loop.
+    core = sorted(getattr(costs.nodes.get('fuzzy_controller'), 'step_times_s', []))
+    yield Figure(
+        'eval.in_process.curved.fuzzy_step_median',
+        core[len(core) // 2] * 1e6 if core else math.nan,
+        'us',
+    )
     steps = sorted(costs.durations['fuzzy_controller:timer 0.05'])
     median = steps[len(steps) // 2] * 1e6 if steps else math.nan
-    yield Figure('eval.in_process.curved.fuzzy_step_median', median, 'us')
+    yield Figure('eval.in_process.curved.fuzzy_callback_median', median, 'us')
     yield Figure('eval.node_cost.all_callbacks', total / sim * 1e3, 'ms/sim-s')
     yield Figure('eval.node_cost.executor_dds_startup', (r.wall_s - total) / sim * 1e3, 'ms/sim-s')
     yield Figure('eval.node_cost.wall', r.wall_s / sim * 1e3, 'ms/sim-s')

@@ -22,6 +22,7 @@ class Costs:
         self.seconds: defaultdict[str, float] = defaultdict(float)
         self.calls: defaultdict[str, int] = defaultdict(int)
         self.durations: defaultdict[str, list[float]] = defaultdict(list)  # per call [s]
+        self.nodes: dict[str, Node] = {}  # every node that made a timer or subscription
 
     def per_node(self) -> dict[str, tuple[float, int]]:
         """node -> (seconds, calls), summed over its callbacks."""
@@ -40,6 +41,7 @@ def timed_callbacks() -> Iterator[Costs]:
 
     def wrap(node: Node, what: str, cb: Callable[..., Any]) -> Callable[..., Any]:
         key = f'{node.get_name()}:{what}'
+        costs.nodes[node.get_name()] = node
 
         @functools.wraps(cb)
         def timed(*args: Any) -> Any:

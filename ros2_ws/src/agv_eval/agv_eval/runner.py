@@ -97,8 +97,10 @@ def run_in_process(
     ``domain_id`` is the DDS domain (default: ROS_DOMAIN_ID). A graph whose sim time moves on
     less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
     import rclpy
+    from rclpy.clock import Clock, ClockType
     from rclpy.context import Context
     from rclpy.parameter import Parameter
+    from rclpy.task import Future
 
     from agv_common.ros import make_executor, params_from_yaml
     from agv_eval.run_logger_node import RunLoggerNode
@@ -157,6 +159,17 @@ def run_in_process(
         # Only now does the simulator start, with the whole graph connected.
         executor.add_node(sim_node)
         progress = (time.monotonic(), sim.time_s)  # last wall instant sim time moved on
+        # The executor spins in C++ for a turn, which ends when the log is done or a steady
+        # timer says 0.25 s have passed (a spin's own timeout counts only while idle): a Python
+        # turn per callback cost 7 % of a run.
+        turn = [Future()]
+
+        def end_turn(*_: Any) -> None:
+            if not turn[0].done():
+                turn[0].set_result(None)
+
+        logger.finished.add_done_callback(end_turn)
+        logger.create_timer(0.25, end_turn, clock=Clock(clock_type=ClockType.STEADY_TIME))
         while not logger.done:
             now = time.monotonic()
             if now - wall0 > wall_timeout_s:
@@ -173,9 +186,8 @@ def run_in_process(
                     f'timeouts {sim_node.gate.timeouts})'
                 )
                 raise RunError(msg)
-            # In C++ until the log is done or 0.25 s have passed: a Python turn per callback
-            # cost 7 % of a run.
-            executor.spin_until_future_complete(logger.finished, timeout_sec=0.25)
+            executor.spin_until_future_complete(turn[0], timeout_sec=0.25)
+            turn[0] = Future()
             if monitor is not None:
                 monitor(sim.time_s)
         log = logger.finish()
