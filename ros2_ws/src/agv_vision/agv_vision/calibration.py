@@ -78,6 +78,9 @@ class Calibration:
     residuals_px: Array = field(default_factory=lambda: np.zeros(0))
     rms_px: float = math.nan
     image_size: tuple[int, int] | None = None  # (width, height) [px]
+    # plane_homography by Zg, checked once: the condition number (an SVD) cost a tenth of a
+    # tracked frame when it was checked on every frame.
+    _planes: dict[float, Array] = field(default_factory=dict, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         _check_model(self.model, self.matrix)
@@ -121,9 +124,14 @@ class Calibration:
 
     def plane_homography(self, z_m: float) -> Array:
         """H with (u, v, 1) ~ H (Xg, Yg, 1) on Z = z_m, for the projective models."""
-        h = self.matrix[:, [0, 1, 3]].copy()
-        h[:, 2] += z_m * self.matrix[:, 2]
-        _check_cond(h / np.linalg.norm(h), f'the plane homography at Zg = {z_m} m')
+        h = self._planes.get(z_m)
+        if h is None:
+            h = self.matrix[:, [0, 1, 3]].copy()
+            h[:, 2] += z_m * self.matrix[:, 2]
+            _check_cond(h / np.linalg.norm(h), f'the plane homography at Zg = {z_m} m')
+            h.setflags(write=False)
+            if len(self._planes) < 64:  # Zg from terrain varies: keep the cache bounded
+                self._planes[z_m] = h
         return h
 
     def summary(self) -> str:
