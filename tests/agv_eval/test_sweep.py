@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -79,11 +82,70 @@ def test_a_sweep_gives_identical_metrics_with_one_job_and_with_two(courses, tmp_
     assert (tmp_path / 'two' / 'report.md').is_file()
 
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def test_a_cluster_address_where_nothing_listens_is_one_line_not_a_hang(courses, capsys) -> None:
+    port = _free_port()
+    code = main(['report', '--courses', str(courses[0]), '--ray-address', f'127.0.0.1:{port}'])
+    assert code == 2
+    assert f'no Ray cluster answers at 127.0.0.1:{port}' in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_sweep_joins_a_cluster_started_with_ray_start_and_leaves_it_running(
+    courses, tmp_path
+) -> None:
+    port = _free_port()
+    ray_cmd = Path(sys.executable).with_name('ray')
+    # A short session directory: Ray's socket paths must fit in 107 bytes.
+    temp = tempfile.mkdtemp(prefix='agvray', dir='/tmp')
+    head = subprocess.Popen(
+        [
+            str(ray_cmd),
+            'start',
+            '--head',
+            '--block',
+            f'--port={port}',
+            '--num-cpus=2',
+            '--include-dashboard=false',
+            f'--temp-dir={temp}',
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        address = f'127.0.0.1:{port}'
+        args = ['report', '--courses', str(courses[0]), '--controllers', 'pure_pursuit']
+        deadline = time.monotonic() + 60.0
+        code = 2
+        while code != 0 and time.monotonic() < deadline:  # the head takes seconds to come up
+            code = main([*args, '--seeds', '1', '--ray-address', address, '--out', str(tmp_path)])
+            time.sleep(0.0 if code == 0 else 1.0)
+        assert code == 0
+        doc = json.loads(
+            (tmp_path / 'bend' / 'pure_pursuit' / 'seed0' / 'metrics.json').read_text()
+        )
+        assert doc['metrics']['progress_m'] > 2.0
+        assert head.poll() is None  # the sweep disconnected; the cluster runs on
+    finally:
+        head.terminate()  # `ray start --block` stops what it started on SIGTERM
+        head.wait(timeout=30)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
 @pytest.fixture(scope='module')
 def ray_local():
     ray = pytest.importorskip('ray')
     ray.init(
-        num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
+        address='local',  # not the cluster an earlier test's Ray left in RAY_ADDRESS
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        logging_level=logging.WARNING,
     )
     yield ray
     ray.shutdown()

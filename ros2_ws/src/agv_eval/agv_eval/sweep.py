@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import socket
 import sys
 import tempfile
 import time
@@ -80,16 +81,37 @@ def _start_ray(jobs: int | None, address: str | None) -> tuple[Any, bool]:
         'logging_level': logging.WARNING,
         'runtime_env': {'env_vars': dict(_ENV)},
     }
+    if address:
+        _check_reachable(address)
     try:
         if address:
             ray.init(address=address, **kwargs)
         else:
-            ray.init(num_cpus=jobs or os.cpu_count() or 1, object_store_memory=256 << 20, **kwargs)
+            # 'local': a Ray of this sweep's own, even where `ray start` runs one here.
+            ray.init(
+                address='local',
+                num_cpus=jobs or os.cpu_count() or 1,
+                object_store_memory=256 << 20,
+                **kwargs,
+            )
     except Exception as err:  # Ray raises ConnectionError, RuntimeError, ValueError ...
         where = f'the Ray cluster at {address}' if address else 'a local Ray'
         msg = f'could not start {where}: {err}'
         raise EvalError(msg) from None
     return ray, True
+
+
+def _check_reachable(address: str, timeout_s: float = 10.0) -> None:
+    """EvalError unless something listens at HOST:PORT: ``ray.init`` waits for an absent
+    cluster's GCS without end. ``auto`` and ``ray://`` addresses are left to Ray."""
+    host, sep, port = address.rpartition(':')
+    if not sep or '://' in address or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as err:
+        msg = f'no Ray cluster answers at {address} ({err}); start one with `ray start --head`'
+        raise EvalError(msg) from None
 
 
 def _timeout_s(spec: RunSpec, run_timeout_s: float | None) -> float:
@@ -119,7 +141,9 @@ def sweep(
 ) -> list[dict[str, Any]]:
     """Every course x controller x seed on Ray; rows are the runs' metrics.json documents, or
     ``{course, controller, seed, error}`` for a run that failed twice. Unavailable controllers
-    are skipped with their reason. ``jobs``: runs at once (default: every CPU of the cluster)."""
+    are skipped with their reason. ``jobs``: runs at once (default: every CPU of the cluster).
+    Where this process has initialised Ray already, that Ray is used (and ``ray_address`` is
+    not); otherwise a local one is started, or ``ray_address`` joined, and left at the end."""
     from tqdm import tqdm
 
     from agv_eval.registry import available
