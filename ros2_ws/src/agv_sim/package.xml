@@ -17,6 +17,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- numba (camera coverage and noise kernels): pip, as for agv_fuzzy -->
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>agv_vision</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
