@@ -29,6 +29,7 @@ from typing import Any
 
 from agv_eval.course import Course
 from agv_eval.errors import EvalError
+from agv_eval.report import run_dir
 
 __all__ = ['RunSpec', 'run_files', 'sweep']
 
@@ -147,7 +148,6 @@ def sweep(
     from tqdm import tqdm
 
     from agv_eval.registry import available
-    from agv_eval.report import run_dir
 
     seeds = list(seeds)
     log = sys.stderr
@@ -191,8 +191,6 @@ def _drive(
     rows: dict[RunSpec, dict[str, Any]],
     bar: Any,
 ) -> None:
-    from agv_eval.report import run_dir
-
     task = ray.remote(num_cpus=1, max_retries=0)(run_files)
     queue = [(s, 1) for s in todo]
     queue.reverse()  # pop() from the end keeps the sweep's order
@@ -230,7 +228,7 @@ def _drive(
                     failed(spec, attempt, f'{type(cause).__name__}: {cause}'.splitlines()[0])
                     continue
                 except ray.exceptions.RayError as err:  # the worker died
-                    failed(spec, attempt, f'{type(err).__name__}'.strip())
+                    failed(spec, attempt, type(err).__name__)
                     continue
                 doc = _write(run_dir(out_root, spec.course, spec.controller, spec.seed), files)
                 rows[spec] = doc
