@@ -158,8 +158,10 @@ def test_nodes_started_with_ros2_run_drive_the_cart_across_processes(
             assert g.spin_until(
                 lambda: bool(truth) and truth[-1].pose.pose.position.x > 1.0, timeout_s=60.0
             ), 'the cart did not move'
-            assert odom, 'no odometry from the galil_servo process'
-            assert odom[-1].pose.pose.position.x > 0.5
+            # The probe's odom subscription can match after the cart has passed 1 m.
+            assert g.spin_until(
+                lambda: bool(odom) and odom[-1].pose.pose.position.x > 0.5, timeout_s=30.0
+            ), 'no odometry from the galil_servo process'
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
@@ -203,7 +202,6 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
     """
     rclpy.init(args=args)
     node: Node | None = None
-    executor: rclpy.executors.Executor | None = None
     status = 0
     try:
         node = factory()
@@ -221,13 +219,6 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
         if rclpy.ok():
             raise
     finally:
-        if executor is not None:
-            # A SIGINT inside the executor's wait leaves its wait generator holding the node's
-            # handles, and destroy_node then waits for them forever (seen under load: a
-            # galil_servo spinning in destroy_when_not_in_use). Shutting the executor down
-            # drops the generator first.
-            with contextlib.suppress(Exception):
-                executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
