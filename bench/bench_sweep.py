@@ -34,6 +34,7 @@ def run() -> Iterator[Figure]:
 
     t0 = time.monotonic()
     ray.init(
+        address='local',  # this benchmark's own, whatever `ray start` runs here
         num_cpus=os.cpu_count() or 1,
         include_dashboard=False,
         log_to_driver=False,

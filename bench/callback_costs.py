@@ -19,18 +19,16 @@ from rclpy.node import Node
 
 class Costs:
     def __init__(self) -> None:
-        self.seconds: defaultdict[str, float] = defaultdict(float)
-        self.calls: defaultdict[str, int] = defaultdict(int)
         self.durations: defaultdict[str, list[float]] = defaultdict(list)  # per call [s]
         self.nodes: dict[str, Node] = {}  # every node that made a timer or subscription
 
     def per_node(self) -> dict[str, tuple[float, int]]:
         """node -> (seconds, calls), summed over its callbacks."""
         out: dict[str, tuple[float, int]] = {}
-        for key, s in self.seconds.items():
+        for key, d in self.durations.items():
             node = key.split(':', 1)[0]
             t, n = out.get(node, (0.0, 0))
-            out[node] = (t + s, n + self.calls[key])
+            out[node] = (t + sum(d), n + len(d))
         return out
 
 
@@ -49,10 +47,7 @@ def timed_callbacks() -> Iterator[Costs]:
             try:
                 return cb(*args)
             finally:
-                dt = time.perf_counter() - t0
-                costs.seconds[key] += dt
-                costs.calls[key] += 1
-                costs.durations[key].append(dt)
+                costs.durations[key].append(time.perf_counter() - t0)
 
         return timed
 

@@ -15,7 +15,6 @@ def test_a_tcp_port_has_nagle_off_and_closes_at_once() -> None:
         with conn:
             sock = port._socket  # type: ignore[attr-defined]
             assert sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)
-            # Two small writes arrive together, not the second one ACK later.
             port.write(b'TP AB\r')
             port.write(b'TV AB\r')
             conn.settimeout(2.0)

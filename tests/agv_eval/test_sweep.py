@@ -169,10 +169,11 @@ def test_a_run_whose_worker_crashes_is_retried_once_and_then_succeeds(
         deadline = time.monotonic() + 60.0
         while not killed and time.monotonic() < deadline:
             pids = _worker_pids()
-            if pids:
-                time.sleep(0.5)  # mid-run
-                os.kill(pids[0], signal.SIGKILL)
-                killed.append(pids[0])
+            time.sleep(0.5)  # mid-run
+            running = [p for p in pids if p in _worker_pids()]  # not an idle worker
+            if running:
+                os.kill(running[0], signal.SIGKILL)
+                killed.append(running[0])
             time.sleep(0.05)
 
     killer = threading.Thread(target=kill_first_worker)

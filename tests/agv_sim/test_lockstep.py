@@ -47,4 +47,3 @@ def test_an_absent_participant_is_not_waited_for_until_it_speaks_again() -> None
     gate.heard('odom', 0.2)
     assert not gate.ready(0.22, 1.0)  # odom is back and due again
     assert gate.absent == {'cmd_vel'}
-

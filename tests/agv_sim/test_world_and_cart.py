@@ -21,6 +21,54 @@ def test_segments_build_a_line_with_left_arcs_positive() -> None:
     assert arc == pytest.approx([2.0, 2.0])
 
 
+def _project_every_segment(points: np.ndarray, xy: np.ndarray):
+    """The nearest foot over all segments (the first of equals): what Line.project must give."""
+    a, seg = points[:-1], np.diff(points, axis=0)
+    len2 = np.maximum((seg**2).sum(axis=1), 1e-12)
+    rel = xy[:, None, :] - a[None]
+    t = np.clip((rel * seg[None]).sum(axis=2) / len2[None], 0.0, 1.0)
+    d2 = ((xy[:, None, :] - (a[None] + t[..., None] * seg[None])) ** 2).sum(axis=2)
+    k = np.argmin(d2, axis=1)
+    i = np.arange(len(xy))
+    cross = seg[k, 0] * rel[i, k, 1] - seg[k, 1] * rel[i, k, 0]
+    arc = np.concatenate([[0.0], np.cumsum(np.sqrt(len2))])
+    return (
+        np.sqrt(d2[i, k]) * np.where(cross >= 0.0, 1.0, -1.0),
+        np.arctan2(seg[k, 1], seg[k, 0]),
+        arc[k] + t[i, k] * np.sqrt(len2[k]),
+    )
+
+
+def test_projection_on_the_k_d_tree_equals_the_search_over_every_segment() -> None:
+    # A hairpin, a self-crossing figure and uneven vertex spacing: near segments that are not
+    # the nearest vertex's neighbours, and ties between branches.
+    w = world_from_dict(
+        {
+            'line': {
+                'segments': [
+                    {'straight': 4.0},
+                    {'arc': {'radius': 1.5, 'angle_deg': 180}},
+                    {'straight': 6.0},
+                    {'arc': {'radius': 2.0, 'angle_deg': -270}},
+                    {'straight': 5.0},
+                ]
+            }
+        }
+    )
+    line = w.line
+    rng = np.random.default_rng(4)
+    lo, hi = line.points.min(axis=0) - 3.0, line.points.max(axis=0) + 3.0
+    xy = np.concatenate([rng.uniform(lo, hi, (2000, 2)), line.points, line.points + 0.013])
+    for got, want in zip(line.project(xy), _project_every_segment(line.points, xy), strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert all(len(v) == 0 for v in line.project(np.zeros((0, 2))))
+    # A long segment whose ends are both farther than another branch's vertex: the foot on it
+    # is still found.
+    hook = world_from_dict({'line': {'points': [[0, 0], [10, 0], [10, 3], [5, 3]]}}).line
+    dist, _, arc = hook.project([[5.0, 0.5]])
+    assert dist == pytest.approx([0.5]) and arc == pytest.approx([5.0])
+
+
 def test_dashes_and_raycast_against_cylinders_and_boxes() -> None:
     w = world_from_dict(
         {

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from agv_eval.course import Course
 from agv_eval.runlog import RunLog
-from agv_sim.world import Line, Obstacle
+from agv_sim.world import Obstacle
 
 __all__ = [
     'BODY_HALF_LENGTH_M',
@@ -59,22 +59,12 @@ def _wrap(a: Array) -> Array:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _project(line: Line, xy: Array, chunk: int = 512) -> tuple[Array, Array, Array]:
-    """``Line.project`` in chunks: it builds (points x segments) arrays, which for an hour's log
-    against a long line would not fit in memory at once."""
-    if len(xy) == 0:
-        empty = np.zeros(0)
-        return empty, empty, empty
-    parts = [line.project(xy[i : i + chunk]) for i in range(0, len(xy), chunk)]
-    return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore[return-value]
-
-
 def tracking(log: RunLog, course: Course) -> Tracking:
     tr = log.truth
     if len(tr) == 0:
         empty = np.zeros(0)
         return Tracking(empty, empty, empty, empty)
-    dist, heading, arc = _project(course.world.line, tr[:, 1:3])
+    dist, heading, arc = course.world.line.project(tr[:, 1:3])
     return Tracking(tr[:, 0], dist, _wrap(tr[:, 3] - heading), arc)
 
 
@@ -228,7 +218,7 @@ def compute_metrics(log: RunLog, course: Course) -> dict[str, Any]:
     # Lane: the body's corners against the lane edges either side of the line.
     if n and math.isfinite(course.lane_half_width_m):
         corners = _corners_world(truth).reshape(-1, 2)
-        ce, _, _ = _project(course.world.line, corners)
+        ce, _, _ = course.world.line.project(corners)
         outside = np.abs(ce.reshape(-1, 4)).max(axis=1) > course.lane_half_width_m
         edges = _rising_edges(outside)
         out['lane_departures'] = len(edges)

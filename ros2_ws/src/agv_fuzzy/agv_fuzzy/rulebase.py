@@ -340,7 +340,8 @@ def format_rule(rule: Rule) -> str:
 # ----------------------------------------------------------------------------- YAML
 
 
-# libyaml's loader where PyYAML was built with it (about 8x faster); both keep node positions.
+# libyaml's loader where PyYAML was built with it (a shipped rule base loads in 6 ms instead of
+# 12 ms); both keep node positions for the error messages.
 _LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 

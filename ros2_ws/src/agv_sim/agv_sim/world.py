@@ -97,7 +97,10 @@ class Line:
         The nearest segment (the first of equals) has an end within d + L/2 of the point, d the
         distance to the nearest vertex and L the longest segment: only those are measured.
         """
-        p = np.atleast_2d(np.asarray(xy, dtype=float))
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if len(p) == 0:
+            empty = np.zeros(0)
+            return empty, empty.copy(), empty.copy()
         tree, start, seg, len2, half = self._segments
         d0, _ = tree.query(p)
         near = tree.query_ball_point(p, d0 * (1.0 + 1e-9) + half + 1e-9)
