@@ -30,7 +30,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import yaml  # noqa: E402
 
 from agv_eval.course import find_course, load_course  # noqa: E402
-from agv_eval.runner import run_in_process, run_processes  # noqa: E402
+from agv_eval.runner import RunView, run_in_process, run_processes  # noqa: E402
 
 
 def _rss_mb() -> float:
@@ -139,9 +139,9 @@ def run() -> Iterator[Figure]:
         long_s = float(os.environ.get('AGV_BENCH_EVAL_LONG_S', '300'))
         samples: list[tuple[float, float]] = []
 
-        def monitor(t: float) -> None:
-            if not samples or t - samples[-1][0] >= 10.0:
-                samples.append((t, _rss_mb()))
+        def monitor(view: RunView) -> None:
+            if not samples or view.sim_s - samples[-1][0] >= 10.0:
+                samples.append((view.sim_s, _rss_mb()))
 
         loop = load_course(_loop_course(Path(tmp), long_s))
         r = run_in_process(loop, 'fuzzy', 0, monitor=monitor)

@@ -1,5 +1,6 @@
 """Foundation figures: the simulator's real-time factor with galil_servo in the loop over TCP
-(in process, 1 kHz servo, 50 Hz odometry), raw physics speed, and the DMC command round trip."""
+(in process, 1 kHz servo, 50 Hz odometry), raw physics speed, the DMC command round trip, and how
+far the cart runs from 1.5 m/s after each fault before it stands."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph import ros_graph  # noqa: E402
 
 from agv_motion.galil_servo_node import GalilServoNode  # noqa: E402
+from agv_motion.servo import GalilServo, ServoConfig  # noqa: E402
 from agv_sim.cart_sim_node import CartSimNode  # noqa: E402
 from agv_sim.sim import SimConfig, Simulation  # noqa: E402
 from agv_sim.world import world_from_dict  # noqa: E402
@@ -92,6 +94,42 @@ def _round_trip(n: int = 2000) -> list[float]:
     return times
 
 
+def _stop_distance(fault: str, v: float = 1.5) -> float:
+    """Metres from the last command that reached the controller to where the cart stands.
+
+    The driver core talks to the simulated Galil over its real TCP port, ticking at 50 Hz and
+    commanding at 20 Hz of sim time; after 4 s at ``v`` the fault begins: ``cmd_timeout`` (the
+    commands stop), ``driver_killed`` (no tick, no command, no ST: the socket just closes),
+    ``blackholed`` (the controller hears nothing more), ``zero_twist`` (the controller's stop).
+    """
+    sim = Simulation(SimConfig(), world_from_dict({'line': {'points': [[0, 0], [60, 0]]}}))
+    servo = GalilServo(ServoConfig(url=f'socket://127.0.0.1:{sim.server.port}'))
+    x_last = 0.0
+    try:
+        for k in range(1000):
+            t = sim.time_s
+            faulted = k >= 200
+            if faulted and fault == 'blackholed':
+                sim.server.stalled = True
+            if faulted and fault == 'driver_killed' and servo.client is not None:
+                servo.client.transport.close()
+                servo.client = None
+            alive = not (faulted and fault == 'driver_killed')
+            if alive and (k % 5 in (0, 3) or k == 200) and not (faulted and fault == 'cmd_timeout'):
+                servo.command(0.0 if faulted and fault == 'zero_twist' else v, 0.0, t)
+                if not faulted or (fault == 'zero_twist' and k == 200):
+                    x_last = sim.state.x  # the zero twist's distance counts from its first
+            if alive:
+                servo.tick(t)
+            sim.advance(0.02)
+            if faulted and abs(sim.state.v) < 1e-3:
+                return sim.state.x - x_last
+        return float('inf')
+    finally:
+        servo.close(sim.time_s)
+        sim.close()
+
+
 def run() -> Iterator[Figure]:
     # Free-running, the simulator outruns the driver's sim-time timer (it skips clock steps);
     # paced at 25x the driver keeps up on an idle host; in lockstep it answers every step.
@@ -105,6 +143,8 @@ def run() -> Iterator[Figure]:
         yield Figure(f'motion.{label}.rtf_target_ratio', rtf / 20.0, 'x of 20x target')
         yield Figure(f'motion.{label}.odom_rate_sim', odom_hz, 'Hz')
     yield Figure('motion.physics_rtf_no_ros', _physics(), 'x')
+    for fault in ('cmd_timeout', 'driver_killed', 'blackholed', 'zero_twist'):
+        yield Figure(f'motion.stop_{fault}_from_1.5mps', _stop_distance(fault), 'm')
     rt = sorted(_round_trip())
     yield Figure('motion.dmc_round_trip_p50', statistics.median(rt) * 1e6, 'us')
     yield Figure('motion.dmc_round_trip_p99', rt[int(0.99 * len(rt))] * 1e6, 'us')

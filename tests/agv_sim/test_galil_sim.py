@@ -113,3 +113,108 @@ def test_the_driver_acceleration_is_one_the_cart_can_follow_when_reversing_a_tur
     assert final == pytest.approx(-1.2, abs=0.02)
     too_fast, _ = _yaw_rate_after_reversal(6.0)
     assert too_fast > 0.4  # what the earlier 6 rad/s^2 did
+
+
+def _download(c: GalilController, lines: list[str]) -> bytes:
+    """DL as the driver sends it: the DL line gets no reply, the closing backslash gets one."""
+    assert c.execute('DL') == b''
+    assert all(c.execute(line) == b'' for line in lines)
+    return c.execute('\\')
+
+
+def test_expressions_apply_left_to_right_with_parentheses_grouping() -> None:
+    c = GalilController()
+    assert c.execute('x=3;y=x*2+1') == b'::'
+    assert c.execute('MG y') == b' 7\r\n:'
+    assert c.execute('MG 1+2*3') == b' 9\r\n:'  # no precedence in DMC: (1+2)*3
+    assert c.execute('MG 1+(2*3)') == b' 7\r\n:'
+    assert c.execute('MG (x>2)&(y<>7)') == b' 0\r\n:'
+    assert c.execute('MG (x>2)|(y<>7)') == b' 1\r\n:'
+    assert c.execute('MG -x/2') == b' -1.5000\r\n:'
+    assert c.execute('MG nope') == b'?'
+    assert c.execute('TC1') == b'9 Variable error\r\n:'
+    assert c.execute('MG (1+2') == b'?'
+    assert c.execute('TC1') == b'4 Operand error\r\n:'
+    assert c.execute('KP x,x;KP ?') == b':3\r\n:'  # variables as command arguments
+
+
+def test_program_flow_runs_in_a_thread_on_the_controller_clock() -> None:
+    c = GalilController()
+    program = [
+        '#MAIN',
+        'n=0',
+        '#LOOP',
+        'n=n+1',
+        'IF (n<3)',
+        'k=1',
+        'ELSE',
+        'IF (n=3)',
+        'k=2',
+        'ENDIF',
+        'ENDIF',
+        'WT 10',
+        'JP #LOOP,(n<5)',
+        'done=TIME',
+        'EN',
+    ]
+    assert _download(c, program) == b':'
+    assert c.execute('XQ #MAIN,2') == b':'
+    c.servo((0, 0), 0.001)
+    assert c.execute('MG n;MG k') == b' 1\r\n: 1\r\n:'
+    for _ in range(25):
+        c.servo((0, 0), 0.001)
+    assert c.execute('MG n;MG k') == b' 3\r\n: 2\r\n:'
+    for _ in range(30):
+        c.servo((0, 0), 0.001)
+    assert c.execute('MG n;MG done') == b' 5\r\n: 51\r\n:'  # five WT 10 from TIME 1
+    assert c.threads == {}  # EN ended the thread
+
+
+def test_program_rules_as_galil_enforces_them() -> None:
+    c = GalilController()
+    assert c.execute('JP #A') == b'?'
+    assert c.execute('TC1') == b'2 Command only valid from program\r\n:'
+    assert _download(c, ['#A', 'JP #B']) == b'?'
+    assert c.execute('TC1') == b'10 Empty program line or undefined label\r\n:'
+    assert _download(c, ['#A', 'IF (1)', 'x=1']) == b'?'  # IF without ENDIF
+    assert _download(c, ['#A', 'x=1', 'WT 100', 'JP #A']) == b':'
+    assert c.execute('XQ #Q') == b'?'
+    assert c.execute('XQ #A,1') == b':'
+    assert c.execute('DL') == b'?'  # not while a program runs
+    assert c.execute('TC1') == b'17 ED, BN and DL not valid while program running\r\n:'
+    assert c.execute('HX 1;DL') == b':'  # halted, the download opens (and answers at its end)
+    assert c.execute('#B\\') == b':'
+
+
+def test_an_error_in_a_program_stops_its_thread_and_tells_tc1() -> None:
+    c = GalilController()
+    assert _download(c, ['#A', 'WT 5', 'KP 5000', 'x=1']) == b':'
+    c.execute('XQ #A')
+    for _ in range(10):
+        c.servo((0, 0), 0.001)
+    assert c.threads == {}
+    assert c.program_errors == 1
+    assert c.execute('TC1') == b'6 Number out of range\r\n:'
+    assert c.execute('MG x') == b'?'  # the line after the error never ran
+
+
+def test_the_driver_watchdog_stops_a_jog_once_the_heartbeat_is_late() -> None:
+    from agv_motion.watchdog import WATCHDOG_PROGRAM, setup_commands
+
+    c = GalilController()
+    assert _download(c, list(WATCHDOG_PROGRAM)) == b':'
+    assert c.execute(';'.join(setup_commands(0.1, 1_000_000))) == b'::::::'
+    assert c.execute('SH AB;AC 1000000,1000000;JG 20000,20000;BG AB') == b'::::'
+    for _ in range(300):  # a host refreshing the heartbeat every 20 ms keeps the jog going
+        if c.time_ms % 20 == 0:
+            c.execute('hb=TIME')
+            silent = c.time_ms
+        c.servo((0, 0), 0.001)
+    assert c.axes['A'].ref_v == pytest.approx(20000) and c.execute('MG trips') == b' 0\r\n:'
+    stopped = None
+    for _ in range(200):
+        c.servo((0, 0), 0.001)
+        if stopped is None and c.axes['A'].ref_v < 20000:
+            stopped = c.time_ms
+    assert stopped is not None and 100 < stopped - silent <= 111  # tmo, then the 10 ms poll
+    assert c.execute('MG _BGA;MG _BGB;MG trips;DC ?') == b' 0\r\n: 0\r\n: 1\r\n:1000000\r\n:'

@@ -113,6 +113,7 @@ class BaselineController(abc.ABC):
         self.situation: Situation | None = None
         self.last_steer: Steer | None = None
         self.transitions = 0
+        self.blind = True  # some sonar is stale or silent (no range yet counts)
         self.counters = {
             'nan_pose': 0,
             'nan_range': 0,
@@ -211,8 +212,9 @@ class BaselineController(abc.ABC):
             target = cfg.top_speed_mps / (1.0 + abs(steer.error_m) / cfg.error_speed_scale_m)
         elif situation is S.VISION_LOST:
             target = cfg.lost_speed_fraction * cfg.top_speed_mps  # hold the heading, creep
+        self.blind = blind
         if blind:
-            target = min(target, cfg.blind_speed_fraction * cfg.top_speed_mps)
+            target = min(target, cfg.blind_speed_mps)
         if math.isfinite(nearest):  # a stop at stop_distance_m must be possible from this speed
             room = max(0.0, nearest - cfg.stop_distance_m)
             target = min(target, math.sqrt(2.0 * cfg.brake_decel_mps2 * room))

@@ -28,7 +28,7 @@ from agv_eval.metrics import compute_metrics
 from agv_eval.registry import controller, node_class
 from agv_eval.runlog import RunLog, load_runlog
 
-__all__ = ['RunResult', 'launch_argv', 'run_in_process', 'run_processes']
+__all__ = ['RunResult', 'RunView', 'launch_argv', 'run_in_process', 'run_processes']
 
 
 @dataclass
@@ -76,6 +76,22 @@ def _finish(log: RunLog, course: Course, wall_s: float, rss: dict[str, float]) -
     return RunResult(log, compute_metrics(log, course), wall_s, sim_s / max(wall_s, 1e-9), rss)
 
 
+@dataclass(frozen=True)
+class RunView:
+    """What ``run_in_process``'s monitor sees: the sim time and the graph's nodes by name."""
+
+    sim_s: float
+    nodes: dict[str, Any]
+    executor: Any
+
+    def kill(self, name: str) -> Any:
+        """Stop running a node's callbacks, as if its process had died; returns the node."""
+        node = self.nodes[name]
+        if node in self.executor.get_nodes():
+            self.executor.remove_node(node)
+        return node
+
+
 _STALL_SIM_S = 1.0  # sim time that must pass within stall_timeout_s of wall time
 
 
@@ -89,13 +105,14 @@ def run_in_process(
     wall_timeout_s: float = 3600.0,
     stall_timeout_s: float = 60.0,
     extra: dict[str, dict[str, Any]] | None = None,
-    monitor: Callable[[float], None] | None = None,
+    monitor: Callable[[RunView], None] | None = None,
     domain_id: int | None = None,
 ) -> RunResult:
     """Run the graph in this process; ``extra`` adds overrides per node name (e.g. camera),
-    ``monitor`` is called with the sim time [s] at least every 0.25 s of wall time (benchmarks), and
-    ``domain_id`` is the DDS domain (default: ROS_DOMAIN_ID). A graph whose sim time moves on
-    less than 1 s in ``stall_timeout_s`` of wall time raises RunError."""
+    ``monitor`` is called with a ``RunView`` at least every 0.25 s of wall time (benchmarks watch
+    the sim time, fault tests kill nodes), and ``domain_id`` is the DDS domain (default:
+    ROS_DOMAIN_ID). A graph whose sim time moves on less than 1 s in ``stall_timeout_s`` of wall
+    time raises RunError."""
     import rclpy
     from rclpy.clock import Clock, ClockType
     from rclpy.context import Context
@@ -189,11 +206,12 @@ def run_in_process(
             executor.spin_until_future_complete(turn[0], timeout_sec=0.25)
             turn[0] = Future()
             if monitor is not None:
-                monitor(sim.time_s)
+                monitor(RunView(sim.time_s, {n.get_name(): n for n in nodes}, executor))
         log = logger.finish()
     finally:
         for n in nodes:
-            executor.remove_node(n)
+            if n in executor.get_nodes():
+                executor.remove_node(n)
             n.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=ctx)

@@ -23,8 +23,8 @@ __all__ = ['CmdVelNode']
 
 class CmdVelNode(Node):
     """A controller core wired to topics. The core has ``on_pose``, ``on_range``, ``step``,
-    ``counters``, ``situation`` and ``transitions``; its config ``use_stamped``, ``rate_hz``,
-    ``sonar_names`` and ``diagnostics_period_s``."""
+    ``counters``, ``situation``, ``transitions`` and ``blind``; its config ``use_stamped``,
+    ``rate_hz``, ``sonar_names``, ``blind_speed_mps`` and ``diagnostics_period_s``."""
 
     diagnostics_name = 'controller'
 
@@ -95,14 +95,23 @@ class CmdVelNode(Node):
         c = self.core.counters
         sit = self.core.situation.value if self.core.situation else 'starting'
         level = DiagnosticsPublisher.OK
-        if sit in ('emergency_stop', 'stopped', 'vision_lost') or self.warn(c):
+        blind = self.core.blind
+        if sit in ('emergency_stop', 'stopped', 'vision_lost') or blind or self.warn(c):
             level = DiagnosticsPublisher.WARN
+        message = sit
+        if blind:
+            message += f'; sonar stale or silent: speed capped at {self.cfg.blind_speed_mps:g} m/s'
         times = sorted(self.step_times_s)
-        values: dict[str, Any] = {'situation': sit, 'transitions': self.core.transitions, **c}
+        values: dict[str, Any] = {
+            'situation': sit,
+            'sonar_blind': blind,
+            'transitions': self.core.transitions,
+            **c,
+        }
         if times:
             values['step_time_median_us'] = round(times[len(times) // 2] * 1e6, 1)
         if self.last is not None:
             values['speed_mps'] = round(self.last.speed_mps, 3)
             values['yaw_rate_rps'] = round(self.last.yaw_rate_rps, 3)
         values.update(self.extra_values())
-        return [(self.diagnostics_name, level, sit, values)]
+        return [(self.diagnostics_name, level, message, values)]

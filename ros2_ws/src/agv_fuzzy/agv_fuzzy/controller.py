@@ -139,6 +139,7 @@ class Controller:
             'steps': 0,
         }
         self.transitions = 0
+        self.blind = True  # some sonar is stale or silent (no range yet counts)
 
     # ------------------------------------------------------------------ inputs
 
@@ -246,10 +247,11 @@ class Controller:
             yaw, frac, fired = self._run(self._obstacle, sonar)
         elif situation is S.VISION_LOST:
             yaw, frac = 0.0, cfg.lost_speed_fraction  # hold the heading, creep
-        if blind and situation not in (S.EMERGENCY_STOP, S.STOPPED):
-            frac = min(frac, cfg.blind_speed_fraction)
+        self.blind = blind
         yaw = max(-cfg.max_yaw_rate_rps, min(cfg.max_yaw_rate_rps, yaw))
         speed = max(0.0, frac) * cfg.top_speed_mps
+        if blind:
+            speed = min(speed, cfg.blind_speed_mps)
         speed = min(speed, max(0.0, cfg.top_speed_mps - abs(yaw) * cfg.track_m / 2.0))
         last = self._last_step_s
         dt = 1.0 / cfg.rate_hz if last is None else max(0.0, now_s - last)

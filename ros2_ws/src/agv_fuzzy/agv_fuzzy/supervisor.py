@@ -47,8 +47,12 @@ class FollowerConfig:
         1.0, 'a range older than this is stale; sonars report every 0.375 s [s]', 0.01, 10.0
     )
     lost_speed_fraction: float = param(0.2, 'speed fraction while vision is lost', 0.0, 1.0)
-    blind_speed_fraction: float = param(
-        0.3, 'speed fraction cap while any sonar is stale or silent', 0.0, 1.0
+    blind_speed_mps: float = param(
+        0.3,
+        'speed cap while any sonar is stale or silent: an emergency stop from it (0.1 s to '
+        'react, 2.8 m/s^2) takes 5 cm, inside the sonars\' 0.15 m minimum range [m/s]',
+        0.0,
+        1.0,
     )
     lost_timeout_s: float = param(3.0, 'stop after vision has been lost this long [s]', 0.0, 60.0)
     stop_distance_m: float = param(0.8, 'any echo nearer than this stops the cart [m]', 0.0, 5.0)

@@ -170,6 +170,16 @@ class DmcClient:
         self._pending.append(_Pending(command, now_s, handler))
         self.sent += 1
 
+    def download(self, program: Sequence[str], now_s: float) -> None:
+        """``DL``: the program's lines, then the ``\\`` that ends it; one reply answers it all."""
+        if any('\r' in line or '\n' in line or '\\' in line for line in program):
+            msg = 'a program line holds a line end or a backslash'
+            raise ValueError(msg)
+        text = '\r'.join(['DL', *program, '\\'])
+        self.transport.write(text.encode('ascii') + b'\r')
+        self._pending.append(_Pending('DL', now_s, None))
+        self.sent += 1
+
     def poll(self, now_s: float) -> None:
         """Read what has arrived and dispatch the replies; raise DmcProtocolError on an orphan."""
         replies: list[Reply] = []

@@ -54,11 +54,24 @@ class DiffDriveKinematics:
 
 @dataclass(frozen=True)
 class Limits:
-    max_linear_mps: float = param(2.2, 'Forward speed limit, both directions [m/s]', 0.0, 20.0)
+    max_linear_mps: float = param(2.2, 'Forward speed limit [m/s]', 0.0, 20.0)
+    max_reverse_mps: float = param(
+        0.3,
+        'Reverse speed limit: the cart has no rear sensors, so it backs up slowly [m/s]',
+        0.0,
+        20.0,
+    )
     max_angular_rps: float = param(2.0, 'Yaw rate limit [rad/s]', 0.0, 20.0)
     max_wheel_rps: float = param(10.0, 'Wheel angular rate limit [rad/s]', 0.0, 1000.0)
     max_accel_rps2: float = param(
         4.0, 'Wheel angular acceleration and deceleration (AC/DC) [rad/s^2]', 0.01, 1000.0
+    )
+    estop_decel_rps2: float = param(
+        12.0,
+        'Wheel deceleration of an emergency stop (timeout, watchdog, zero twist); the amplifiers '
+        'allow about 14 on the flat with both wheels braking [rad/s^2]',
+        0.01,
+        1000.0,
     )
 
 
@@ -68,7 +81,7 @@ def limit_twist(kin: DiffDriveKinematics, lim: Limits, v: float, w: float) -> tu
     Scaling both wheels by one factor keeps the commanded curvature, which is what a line follower
     means; clipping wheels separately would turn a curve into a different curve.
     """
-    v = max(-lim.max_linear_mps, min(lim.max_linear_mps, v))
+    v = max(-lim.max_reverse_mps, min(lim.max_linear_mps, v))
     w = max(-lim.max_angular_rps, min(lim.max_angular_rps, w))
     left, right = kin.wheel_rates(v, w)
     peak = max(abs(left), abs(right))
