@@ -50,7 +50,7 @@ class FollowerConfig:
     blind_speed_mps: float = param(
         0.3,
         'speed cap while any sonar is stale or silent: an emergency stop from it (0.1 s to '
-        'react, 2.8 m/s^2) takes 5 cm, inside the sonars\' 0.15 m minimum range [m/s]',
+        "react, 2.8 m/s^2) takes 5 cm, inside the sonars' 0.15 m minimum range [m/s]",
         0.0,
         1.0,
     )
