@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 from skfuzzy import control as ctrl
 
-from agv_fuzzy.engine import Engine
+from agv_fuzzy.engine import MIN_FIRING, Engine
 from agv_fuzzy.errors import InputError
 from agv_fuzzy.reference import reference_compute, reference_system
 from agv_fuzzy.rulebase import (
@@ -138,16 +139,37 @@ def test_product_implication_and_sum_aggregation_match_fine_quadrature(imp: str,
         assert g == pytest.approx(_brute_force(rb, row), abs=tol)
 
 
-def test_nan_input_is_rejected_not_turned_into_a_number() -> None:
-    eng = Engine(_small('centroid'))
-    with pytest.raises(InputError, match="input 'a' is NaN"):
+@pytest.mark.parametrize('compiled', [True, False])
+def test_nan_and_inf_inputs_are_rejected_not_turned_into_numbers(compiled: bool) -> None:
+    eng = Engine(_small('centroid'), compiled=compiled)
+    with pytest.raises(InputError, match="input 'a' is nan"):
         eng.evaluate({'a': float('nan'), 'b': 1.0})
-    with pytest.raises(InputError, match='1 input rows contain NaN'):
-        eng.evaluate_batch(np.array([[0.0, 1.0], [np.nan, 1.0]]))
+    with pytest.raises(InputError, match="input 'b' is inf"):
+        eng.evaluate({'a': 0.0, 'b': math.inf})
+    with pytest.raises(InputError, match="input 'a' is -inf"):
+        eng.evaluate({'a': -math.inf, 'b': 1.0})
+    with pytest.raises(InputError, match='2 input rows contain NaN or inf'):
+        eng.evaluate_batch(np.array([[0.0, 1.0], [np.nan, 1.0], [np.inf, 0.0]]))
     with pytest.raises(InputError, match="missing input 'b'"):
         eng.evaluate({'a': 0.0})
     with pytest.raises(InputError, match='unknown inputs'):
         eng.evaluate({'a': 0.0, 'b': 0.0, 'c': 1.0})
+
+
+@pytest.mark.parametrize('compiled', [True, False])
+def test_a_firing_below_min_firing_is_no_fire_not_a_centroid_of_nothing(compiled: bool) -> None:
+    base = _small('centroid')
+    only = (Rule((Clause('a', 'N'), Clause('b', 'N')), (('u', 'P'),)),)
+    out = dataclasses.replace(base.outputs[0], fallback=-0.5)
+    eng = Engine(dataclasses.replace(base, rules=only, outputs=(out,)), compiled=compiled)
+    # a's N set is (-2, -1, 0): at a = -1e-12 it fires 1e-12, below MIN_FIRING (1e-9).
+    faint = eng.evaluate({'a': -1e-12, 'b': 0.0})
+    assert faint.fired == {'u': False} and faint.outputs['u'] == -0.5
+    assert MIN_FIRING == 1e-9
+    clear = eng.evaluate({'a': -0.5, 'b': 0.0})
+    assert clear.fired == {'u': True} and clear.outputs['u'] > 0.5
+    batch = eng.evaluate_batch(np.array([[-1e-12, 0.0], [-0.5, 0.0]]))
+    assert batch.fired[:, 0].tolist() == [False, True]
 
 
 def test_no_fire_returns_the_declared_fallback_every_time_and_says_so() -> None:

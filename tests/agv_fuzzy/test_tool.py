@@ -47,6 +47,6 @@ def test_convert_to_fis_and_back(tmp_path: Path) -> None:
 
 def test_bad_input_exits_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(['eval', LINE, 'error=nan', 'error_rate=0']) == 2
-    assert "input 'error' is NaN" in capsys.readouterr().err
+    assert "input 'error' is nan (inputs must be finite)" in capsys.readouterr().err
     assert main(['eval', LINE, 'error']) == 2
     assert main(['mf', '/nonexistent.yaml', '/tmp/x.png']) == 2

@@ -107,6 +107,9 @@ class Controller:
             raise ConfigError(msg)
         self.cfg = cfg
         self._line, self._curve, self._obstacle = line, curve, obstacle
+        # No echo (+inf, REP-117) is "nothing within range": the far edge of the universe, as the
+        # engine refuses an infinite input.
+        self._sonar_far = {k: obstacle.bounds(k)[1] for k in obstacle.input_names}
         self._sup = SupervisorConfig(
             cfg.stop_distance_m,
             cfg.ahead_distance_m,
@@ -232,7 +235,11 @@ class Controller:
         error = 0.0
         if self._pose is not None and p.line_visible:
             error = self._pose[0] + cfg.lookahead_m * self._pose[1]
-        sonar = {'left': p.left_m, 'center': p.center_m, 'right': p.right_m}
+        far = self._sonar_far
+        sonar = {
+            k: min(v, far[k])
+            for k, v in (('left', p.left_m), ('center', p.center_m), ('right', p.right_m))
+        }
         if situation is S.LINE_CLEAR:
             yaw, frac, fired = self._run(
                 self._line, {'error': error, 'error_rate': self._error_rate}

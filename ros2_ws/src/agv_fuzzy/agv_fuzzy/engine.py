@@ -14,9 +14,12 @@ the universe samples is a fixed dot product, and each cut point adds the exact a
 the triangle it raises over its chord (points sorted per row, so a second cut in the same sample
 interval is inserted against the first). Other methods merge and sort the points per row.
 
-Unlike the reference there is no state between calls (safe from several threads), NaN and missing
-inputs raise ``InputError``, and an output with no firing rule gets its declared fallback and is
-reported as not fired instead of going missing.
+Unlike the reference there is no state between calls (safe from several threads), NaN, infinite
+and missing inputs raise ``InputError`` (an infinite input would otherwise be clipped to the edge
+of its universe and drive the output as if it were a measurement), and an output with no firing
+rule gets its declared fallback and is reported as not fired instead of going missing. A rule
+firing below ``MIN_FIRING`` counts as not firing: the centroid of a set raised by 1e-16 is the
+rounding error of nothing, not a decision.
 """
 
 from __future__ import annotations
@@ -33,7 +36,9 @@ from agv_fuzzy import kernel
 from agv_fuzzy.errors import InputError
 from agv_fuzzy.rulebase import RuleBase, Variable, check_rulebase
 
-__all__ = ['BatchResult', 'Engine', 'Evaluation']
+__all__ = ['MIN_FIRING', 'BatchResult', 'Engine', 'Evaluation']
+
+MIN_FIRING = kernel.MIN_FIRING  # a rule firing below this counts as not firing
 
 _TINY = np.nextafter(0.0, 1.0)  # turns skfuzzy's `mf > 0` zero-level test into `mf >= thr`
 _EPS = np.finfo(float).eps
@@ -225,8 +230,13 @@ class Engine:
 
     # ------------------------------------------------------------------ public
 
+    def bounds(self, name: str) -> tuple[float, float]:
+        """The universe of input ``name``: (low, high)."""
+        i = self.input_names.index(name)
+        return float(self._lo[i]), float(self._hi[i])
+
     def evaluate(self, inputs: Mapping[str, float]) -> Evaluation:
-        """Evaluate one input; raises InputError for a missing, unknown or NaN input."""
+        """Evaluate one input; raises InputError for a missing, unknown, NaN or infinite input."""
         unknown = set(inputs) - set(self.input_names)
         if unknown:
             msg = f'unknown inputs {sorted(unknown)} (expected {list(self.input_names)})'
@@ -237,8 +247,8 @@ class Engine:
                 msg = f'missing input {name!r}'
                 raise InputError(msg)
             value = float(inputs[name])
-            if math.isnan(value):
-                msg = f'input {name!r} is NaN'
+            if not math.isfinite(value):
+                msg = f'input {name!r} is {value} (inputs must be finite)'
                 raise InputError(msg)
             row.append(value)
         a = np.array([row])
@@ -273,7 +283,8 @@ class Engine:
         return self._compiled_batch
 
     def evaluate_batch(self, x: np.ndarray, workers: int = 1) -> BatchResult:
-        """Evaluate rows of inputs (columns in ``input_names`` order); NaN raises InputError.
+        """Evaluate rows of inputs (columns in ``input_names`` order); NaN or inf raises
+        InputError.
 
         ``workers`` > 1 spreads chunks over threads (NumPy releases the GIL; the engine has no
         state, so this is safe).
@@ -282,9 +293,11 @@ class Engine:
         if a.ndim != 2 or a.shape[1] != len(self.input_names):
             msg = f'expected an array of shape (rows, {len(self.input_names)}), got {a.shape}'
             raise InputError(msg)
-        bad = np.isnan(a).any(axis=1)
+        bad = ~np.isfinite(a).all(axis=1)
         if bad.any():
-            msg = f'{int(bad.sum())} input rows contain NaN (first: row {int(np.argmax(bad))})'
+            msg = (
+                f'{int(bad.sum())} input rows contain NaN or inf (first: row {int(np.argmax(bad))})'
+            )
             raise InputError(msg)
         compiled = self._compiled
         if compiled is not None:
@@ -336,6 +349,7 @@ class Engine:
             f_or = 1.0 - (1.0 - g).prod(axis=2) if self._or_probor else g.max(axis=2)
             fire = np.where(self._is_and, f_and, f_or)
         fire *= self._weight
+        fire[fire < MIN_FIRING] = 0.0
         return fire
 
     def _run(self, a: np.ndarray) -> BatchResult:

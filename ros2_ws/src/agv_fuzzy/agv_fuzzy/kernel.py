@@ -17,6 +17,8 @@ import numpy as np
 if TYPE_CHECKING:
     from agv_fuzzy.engine import Engine
 
+MIN_FIRING = 1e-9  # a rule firing below this counts as not firing, here and in Engine
+
 
 def _numba():  # type: ignore[no-untyped-def]
     """numba, imported on first use: it costs about 50 MB, which a node that never runs a batch
@@ -168,6 +170,7 @@ class CompiledBatch:
             self.o_runs,
             self.o_nruns,
             self.fallback,
+            MIN_FIRING,
             outs,
             fired,
         )
@@ -205,6 +208,7 @@ def _batch_py(
     o_runs,
     o_nruns,
     fallback,
+    min_firing,
     outs,
     fired,
 ):  # type: ignore[no-untyped-def]
@@ -249,7 +253,8 @@ def _batch_py(
                 for w in range(width):
                     v = mu[clauses[ru, w]]
                     f = f + v - f * v if or_probor else max(f, v)
-            fire[ru] = f * weight[ru]
+            f = f * weight[ru]
+            fire[ru] = f if f >= min_firing else 0.0  # engine.MIN_FIRING
         for o in range(o_n.shape[0]):
             nj = o_nsets[o]
             n = o_n[o]
