@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import os
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 import rclpy
@@ -22,6 +23,7 @@ from agv_common.errors import ConfigError
 
 __all__ = [
     'DiagnosticsPublisher',
+    'check_parameters',
     'declare_config',
     'make_executor',
     'node_main',
@@ -194,17 +196,84 @@ def make_executor(
     return SingleThreadedExecutor(context=context)
 
 
+def _params_files(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` arguments among the ROS arguments."""
+    out = []
+    for i, arg in enumerate(argv[:-1]):
+        if arg == '--params-file':
+            out.append(argv[i + 1])
+    return out
+
+
+def _read_params_file(path: str) -> dict[str, Any]:
+    import yaml
+
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.load(f, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        msg = f'cannot read params file {path}: {" ".join(str(err).split())}'
+        raise ConfigError(msg) from None
+    if not doc:
+        msg = f'params file {path} is empty'
+        raise ConfigError(msg)
+    if not isinstance(doc, dict):
+        kind = type(doc).__name__
+        msg = f'params file {path}: expected <node_name>: ros__parameters: ..., got a {kind}'
+        raise ConfigError(msg)
+    return doc
+
+
+def check_parameters(node: Node, params_files: Sequence[str] = ()) -> None:
+    """Refuse what a node would otherwise silently ignore: a params file with no section for it,
+    and a parameter it does not declare (a typo such as ``servo.kpp`` leaves the default in
+    force). ``qos_overrides.*`` are rclpy's own and pass."""
+    name = node.get_name()
+    fqn = node.get_fully_qualified_name()
+    for path in params_files:
+        keys = {str(k) for k in _read_params_file(path)}
+        if not keys & {name, fqn, fqn.lstrip('/'), '/**', '**'}:
+            msg = f'params file {path} has no section for node {name!r} (it has {sorted(keys)})'
+            raise ConfigError(msg)
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    unknown = sorted(
+        k for k in overrides if not node.has_parameter(k) and not k.startswith('qos_overrides.')
+    )
+    if unknown:
+        declared = [p for p in node._parameters if not p.startswith('qos_overrides.')]
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(k, declared, n=1)
+            hints.append(f'{k!r}' + (f' (did you mean {close[0]!r}?)' if close else ''))
+        msg = f'node {name!r} has no parameter {", ".join(hints)}'
+        raise ConfigError(msg)
+
+
 def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
     """Entry point shared by every node: init, build, spin, and shut down cleanly.
 
     A ``ConfigError`` while building the node (a bad params file, a broken calibration) is reported
     in one line and exits with status 2 instead of a traceback.
     """
-    rclpy.init(args=args)
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
+
+    argv = sys.argv if args is None else args
+    files = _params_files(argv)
+    try:
+        for path in files:
+            _read_params_file(path)
+        rclpy.init(args=args)
+    except ConfigError as err:
+        print(f'[FATAL] {err}', file=sys.stderr)
+        return 2
+    except _impl.RCLError as err:  # what rcl itself refuses in the arguments
+        print(f'[FATAL] {str(err).splitlines()[0]}', file=sys.stderr)
+        return 2
     node: Node | None = None
     status = 0
     try:
         node = factory()
+        check_parameters(node, files)
         executor = make_executor()
         executor.add_node(node)
         executor.spin()

@@ -119,7 +119,7 @@ def run_in_process(
     from rclpy.parameter import Parameter
     from rclpy.task import Future
 
-    from agv_common.ros import make_executor, params_from_yaml
+    from agv_common.ros import check_parameters, make_executor, params_from_yaml
     from agv_eval.run_logger_node import RunLoggerNode
 
     spec = controller(controller_name)
@@ -141,6 +141,7 @@ def run_in_process(
             params += [Parameter(k, value=v) for k, v in over.items()]
             node = _import(launch.node_class)(context=ctx, parameter_overrides=params)
             nodes.append(node)
+            check_parameters(node)  # a typo in a params file fails here as it does in a process
             if spin:
                 executor.add_node(node)
             return node
