@@ -50,3 +50,22 @@ def test_bad_input_exits_2_with_a_message(capsys: pytest.CaptureFixture[str]) ->
     assert "input 'error' is nan (inputs must be finite)" in capsys.readouterr().err
     assert main(['eval', LINE, 'error']) == 2
     assert main(['mf', '/nonexistent.yaml', '/tmp/x.png']) == 2
+
+
+def test_unreadable_files_and_unwritable_outputs_are_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    binary = tmp_path / 'x.fis'
+    binary.write_bytes(b'\xff\xfe\x00garbage\x9c')
+    cases = [
+        (['convert', str(binary), str(tmp_path / 'o.yaml')], 'not a UTF-8 text file'),
+        (['surface', LINE, str(tmp_path / 's.png'), '--output', 'nope'], "no output 'nope'"),
+        (['surface', LINE, str(tmp_path / 's.png'), '--inputs', 'error', 'x'], "inputs ['x']"),
+        (['mf', LINE, str(tmp_path / 'no' / 'x.png')], 'No such file or directory'),
+        (['surface', LINE, str(tmp_path / 'no' / 'x.png')], 'No such file or directory'),
+        (['convert', LINE, str(tmp_path / 'no' / 'x.fis')], 'No such file or directory'),
+    ]
+    for args, text in cases:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith('fuzzy_tool: ') and text in err[0], err

@@ -23,6 +23,7 @@ def _run(args: argparse.Namespace) -> int:
 
     course = load_course(find_course(args.course))
     out = run_dir(Path(args.out), course.name, args.controller, args.seed)
+    out.mkdir(parents=True, exist_ok=True)  # before the run, not after it
     if args.mode == 'processes':
         result = run_processes(
             course,
@@ -78,6 +79,7 @@ def _report(args: argparse.Namespace) -> int:
 
     paths = [find_course(c) for c in args.courses] if args.courses else shipped_courses()
     courses = [load_course(p) for p in paths]
+    Path(args.out).mkdir(parents=True, exist_ok=True)  # before the runs, not after them
     if args.existing:
         names = {c.name for c in courses}
         rows = [
@@ -164,6 +166,9 @@ def main(argv: list[str] | None = None) -> int:
         return _run(args) if args.cmd == 'run' else _report(args)
     except EvalError as err:
         print(f'agv_eval: {err}', file=sys.stderr)
+        return 2
+    except OSError as err:  # an --out that cannot be made or written
+        print(f'agv_eval: cannot write {err.filename or args.out}: {err.strerror}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print('agv_eval: interrupted; every run was cancelled', file=sys.stderr)

@@ -479,6 +479,9 @@ def load_rulebase(path: str | Path) -> RuleBase:
     except OSError as err:
         msg = f'cannot read rule base {p}: {err.strerror}'
         raise RuleBaseError(msg) from None
+    except UnicodeDecodeError:
+        msg = f'cannot read rule base {p}: not a UTF-8 text file'
+        raise RuleBaseError(msg) from None
     if p.suffix.lower() == '.fis':
         from agv_fuzzy.fis import loads_fis
 
@@ -521,6 +524,11 @@ def save_rulebase(rb: RuleBase, path: str | Path) -> None:
     if p.suffix.lower() == '.fis':
         from agv_fuzzy.fis import dumps_fis
 
-        p.write_text(dumps_fis(rb), encoding='utf-8')
+        text = dumps_fis(rb)
     else:
-        p.write_text(dump_rulebase(rb), encoding='utf-8')
+        text = dump_rulebase(rb)
+    try:
+        p.write_text(text, encoding='utf-8')
+    except OSError as err:
+        msg = f'cannot write {p}: {err.strerror}'
+        raise RuleBaseError(msg) from None

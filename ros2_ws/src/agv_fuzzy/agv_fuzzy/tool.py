@@ -130,7 +130,19 @@ def main(argv: list[str] | None = None) -> int:
             if len(names) < 2:
                 msg = 'a surface needs two inputs'
                 raise FuzzyError(msg)
-            plot_surface(eng, Path(a.png), a.output or eng.output_names[0], names, _pairs(a.fix))
+            output = a.output or eng.output_names[0]
+            unknown = [n for n in names if n not in eng.input_names]
+            if output not in eng.output_names or unknown:
+                what = f'output {output!r}' if output not in eng.output_names else ''
+                what += (' and ' if what and unknown else '') + (
+                    f'inputs {unknown}' if unknown else ''
+                )
+                msg = (
+                    f'{rb.name} has no {what} (inputs {list(eng.input_names)}, outputs '
+                    f'{list(eng.output_names)})'
+                )
+                raise FuzzyError(msg)
+            plot_surface(eng, Path(a.png), output, names, _pairs(a.fix))
         elif a.cmd == 'eval':
             ev = Engine(rb).evaluate(_pairs(a.values))
             for name, value in ev.outputs.items():
@@ -140,6 +152,9 @@ def main(argv: list[str] | None = None) -> int:
             save_rulebase(rb, Path(a.dst))
     except FuzzyError as err:
         print(f'fuzzy_tool: {err}', file=sys.stderr)
+        return 2
+    except OSError as err:  # a PNG into a missing folder, a full disk
+        print(f'fuzzy_tool: cannot write {err.filename or a.png}: {err.strerror}', file=sys.stderr)
         return 2
     return 0
 
