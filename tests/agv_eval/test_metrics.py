@@ -166,3 +166,55 @@ def test_recorder_drops_samples_that_go_back_in_time():
     assert not rec.add('line', 0.5, 0.0, 0.0)  # e.g. a second graph on the same domain
     assert rec.add('line', 1.0, 0.1, 0.0)
     assert rec.count('line') == 2 and rec.dropped == {'line_backwards': 1}
+
+
+def test_a_cart_that_never_moves_fails_and_has_no_settling_time():
+    x = np.zeros(500)
+    short = _course(success={'end_tolerance_m': 25.0})  # "done" at the start: still no run
+    for course in (_course(), short):
+        m = compute_metrics(_log(x, 0.0, v=0.0), course)
+        assert not m['settled'] and not m['success']
+        assert math.isnan(m['starting_time_s']) and math.isnan(m['settling_time_s'])
+
+
+def test_metrics_json_is_strict_with_null_for_what_has_no_value(tmp_path: Path):
+    import json
+
+    from agv_eval.jsonio import dumps_json
+
+    m = compute_metrics(_log(np.zeros(100), 0.0, v=0.0), _course())
+    text = dumps_json({'metrics': m, 'big': math.inf, 'arr': np.float64('nan')})
+    doc = json.loads(text, parse_constant=lambda c: pytest.fail(f'bare {c} in JSON'))
+    assert doc['metrics']['settling_time_s'] is None and doc['big'] is None and doc['arr'] is None
+    assert doc['metrics']['collisions'] == 0 and doc['metrics']['settled'] is False
+
+
+def test_a_line_that_crosses_itself_is_scored_on_the_branch_driven():
+    # A figure eight: 10 m straight, a 270-degree left loop of 3 m radius, 10 m straight back
+    # across the first leg at right angles, driven 5 cm left of the line all the way.
+    course = _course(
+        line={
+            'segments': [
+                {'straight': 10.0},
+                {'arc': {'radius': 3.0, 'angle_deg': 270.0}},
+                {'straight': 10.0},
+            ]
+        },
+        lane={'half_width_m': 1.5},
+        duration_s=60.0,
+    )
+    line = course.world.line
+    s = np.arange(0.0, line.arclength[-1] - 0.5, 0.02)
+    pts = np.stack([np.interp(s, line.arclength, line.points[:, k]) for k in (0, 1)], 1)
+    seg = np.clip(np.searchsorted(line.arclength, s, side='right') - 1, 0, len(line.points) - 2)
+    d = np.diff(line.points, axis=0)[seg]
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    pts += 0.05 * np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+    # The nearest foot alone puts samples at the crossing on the other leg, 90 degrees off.
+    _, heading, _ = line.project(pts)
+    assert np.degrees(np.abs(np.angle(np.exp(1j * (yaw - heading))))).max() > 80.0
+    m = compute_metrics(_log(pts[:, 0], pts[:, 1], yaw=yaw, t=s), course)
+    assert m['settling_angle_deg'] < 1.0
+    assert m['rms_cross_track_m'] == pytest.approx(0.05, abs=1e-3)
+    assert m['max_cross_track_m'] == pytest.approx(0.05, abs=1e-3)
+    assert m['lane_departures'] == 0 and m['completed']

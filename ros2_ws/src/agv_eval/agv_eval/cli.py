@@ -18,6 +18,7 @@ __all__ = ['main']
 
 
 def _run(args: argparse.Namespace) -> int:
+    from agv_eval.jsonio import dumps_json
     from agv_eval.report import run_dir, write_run
     from agv_eval.runner import run_in_process, run_processes
 
@@ -49,7 +50,7 @@ def _run(args: argparse.Namespace) -> int:
     mfile = write_run(result, course, out, keep_log=args.record)
     m = result.metrics
     print(
-        json.dumps(
+        dumps_json(
             {
                 k: m[k]
                 for k in (

@@ -2,7 +2,9 @@
 
 Pure numpy: a ``RunLog`` and its ``Course`` in, a flat mapping of named numbers out. Errors are
 measured at base_link against ``Line.project`` (signed cross-track error, positive when the cart is
-left of the line; heading error = cart yaw minus line direction, wrapped). Everything is scored
+left of the line; heading error = cart yaw minus line direction, wrapped), each sample projected
+with its arclength continuous (``Line.project_track``), so a line that passes near itself is
+scored on the branch the cart drives. Everything is scored
 from the start of the run up to completion (the foot of the cart reaching the end of the line), or
 to the end of the log when the cart never got there.
 """
@@ -36,6 +38,9 @@ Array = NDArray[np.float64]
 BODY_HALF_LENGTH_M = 1.2
 BODY_HALF_WIDTH_M = 0.6
 START_SPEED_MPS = 0.2  # the cart counts as started at this ground speed [m/s]
+# Ground truth at 50 Hz moves a few centimetres a sample: a foot further along the line than this
+# from the last one is on another branch of the line (where it passes near itself).
+TRACK_WINDOW_M = 1.0
 _CORNERS = np.array(
     [
         [BODY_HALF_LENGTH_M, BODY_HALF_WIDTH_M],
@@ -64,7 +69,7 @@ def tracking(log: RunLog, course: Course) -> Tracking:
     if len(tr) == 0:
         empty = np.zeros(0)
         return Tracking(empty, empty, empty, empty)
-    dist, heading, arc = course.world.line.project(tr[:, 1:3])
+    dist, heading, arc = course.world.line.project_track(tr[:, 1:3], TRACK_WINDOW_M)
     return Tracking(tr[:, 0], dist, _wrap(tr[:, 3] - heading), arc)
 
 
@@ -144,22 +149,23 @@ def settling(
     Starting time: from the start of the run until the cart first moves at ``start_speed_mps``
     (a start held up by a blind camera shows here). Settling time: from then until the last
     instant the errors are outside the band, after which they stay inside to the end of scoring
-    (0 when they never leave it).
+    (0 when they never leave it). A cart that never moves has neither: NaN, not settled.
     """
     t_s = truth[:, 0]
     if len(t_s) == 0:
         return math.nan, math.nan, False
     moving = np.abs(truth[:, 4]) >= start_speed_mps
-    t0 = float(t_s[int(np.argmax(moving))]) if moving.any() else math.nan
-    start = t0 - float(t_s[0]) if moving.any() else math.nan
+    if not moving.any():
+        return math.nan, math.nan, False  # a cart that never started has settled nowhere
+    t0 = float(t_s[int(np.argmax(moving))])
+    start = t0 - float(t_s[0])
     out = (np.abs(cross_m) > band_m) | (np.abs(heading_rad) > band_rad)
     if not out.any():
         return start, 0.0, True
     last = len(out) - 1 - int(np.argmax(out[::-1]))
     if last == len(out) - 1:
         return start, math.nan, False
-    t_ref = t0 if moving.any() else float(t_s[0])
-    return start, max(0.0, float(t_s[last + 1]) - t_ref), True
+    return start, max(0.0, float(t_s[last + 1]) - t0), True
 
 
 def _rms(a: Array) -> float:
@@ -218,7 +224,9 @@ def compute_metrics(log: RunLog, course: Course) -> dict[str, Any]:
     # Lane: the body's corners against the lane edges either side of the line.
     if n and math.isfinite(course.lane_half_width_m):
         corners = _corners_world(truth).reshape(-1, 2)
-        ce, _, _ = course.world.line.project(corners)
+        # Each corner onto the stretch of line around its own sample's foot (the body is 2.4 m).
+        near = np.repeat(arc, 4)
+        ce, _, _ = course.world.line.project_near(corners, near, TRACK_WINDOW_M + 2.0)
         outside = np.abs(ce.reshape(-1, 4)).max(axis=1) > course.lane_half_width_m
         edges = _rising_edges(outside)
         out['lane_departures'] = len(edges)
@@ -249,6 +257,7 @@ def compute_metrics(log: RunLog, course: Course) -> dict[str, Any]:
     out['dropped_samples'] = int(sum(log.dropped.values()))
     out['success'] = bool(
         completed
+        and math.isfinite(start_s)  # it moved: a line shorter than the end tolerance is no run
         and out['max_cross_track_m'] <= sc.max_cross_track_m
         and out['lane_departures'] <= sc.max_lane_departures
         and collisions <= sc.max_collisions

@@ -7,12 +7,12 @@ rewritten without re-running (``reuse``).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from agv_eval.course import Course
+from agv_eval.jsonio import dumps_json
 
 __all__ = ['run_dir', 'summarise', 'write_report', 'write_run']
 
@@ -33,15 +33,11 @@ def write_run(result: Any, course: Course, out: Path, keep_log: bool = True) -> 
         'peak_rss_mb': {k: round(v, 1) for k, v in result.peak_rss_mb.items()},
         'metrics': result.metrics,
     }
-    (out / 'metrics.json').write_text(json.dumps(doc, indent=2, default=_json_default) + '\n')
+    (out / 'metrics.json').write_text(dumps_json(doc, indent=2) + '\n')
     write_plots(result.log, course, out)
     if keep_log:
         result.log.save(out / 'runlog.json')
     return out / 'metrics.json'
-
-
-def _json_default(v: Any) -> Any:
-    return float(v) if isinstance(v, int | float) else str(v)
 
 
 _COLUMNS = [

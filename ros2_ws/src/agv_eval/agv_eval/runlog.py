@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agv_eval.errors import RunLogError
+from agv_eval.jsonio import dumps_json
 
 __all__ = ['CHANNELS', 'Recorder', 'RunLog', 'load_runlog']
 
@@ -55,7 +56,7 @@ class RunLog:
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
             tmp = p.with_suffix(p.suffix + '.tmp')
-            tmp.write_text(json.dumps(self.to_dict()), encoding='utf-8')
+            tmp.write_text(dumps_json(self.to_dict()), encoding='utf-8')
             tmp.replace(p)
         except OSError as err:
             msg = f'cannot write run log {p}: {err}'

@@ -63,6 +63,9 @@ class Terrain:
         return gx, gy
 
 
+_NEAR_CHUNK = 2048  # points per batch in Line.project_near
+
+
 @dataclass(frozen=True)
 class Line:
     """The painted line as a dense polyline in the world's x-y plane; z comes from the terrain."""
@@ -122,6 +125,59 @@ class Line:
         dist = np.sqrt(d2[first]) * np.where(cross >= 0.0, 1.0, -1.0)
         heading = np.arctan2(s[:, 1], s[:, 0])
         arc = self.arclength[k] + t * np.sqrt(len2[k])
+        return dist, heading, arc
+
+    def project_near(
+        self, xy: ArrayLike, around_arc: ArrayLike, window_m: float
+    ) -> tuple[Array, Array, Array]:
+        """``project``, but each point only onto the part of the line whose arclength lies within
+        ``window_m`` of its ``around_arc``: where the line passes near itself (a figure eight's
+        crossing, a hairpin's two legs), the branch the cart is on, not the nearest one."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        c = np.broadcast_to(np.asarray(around_arc, dtype=float), (len(p),))
+        if len(p) == 0:
+            empty = np.zeros(0)
+            return empty, empty.copy(), empty.copy()
+        if len(p) > _NEAR_CHUNK:  # bound the (points x window) temporaries
+            parts = [
+                self.project_near(p[i : i + _NEAR_CHUNK], c[i : i + _NEAR_CHUNK], window_m)
+                for i in range(0, len(p), _NEAR_CHUNK)
+            ]
+            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore[return-value]
+        _, start, seg, len2, _ = self._segments
+        arc = self.arclength
+        n = len(seg)
+        lo = np.clip(np.searchsorted(arc, c - window_m, side='right') - 1, 0, n - 1)
+        hi = np.clip(np.searchsorted(arc, c + window_m, side='left'), lo + 1, n)
+        width = int((hi - lo).max())
+        idx = lo[:, None] + np.arange(width)[None, :]  # (M, W) segment indices
+        valid = idx < hi[:, None]
+        idx = np.minimum(idx, n - 1)
+        a, s = start[idx], seg[idx]
+        rel = p[:, None, :] - a
+        t = np.clip((rel * s).sum(axis=2) / len2[idx], 0.0, 1.0)
+        d2 = ((rel - t[..., None] * s) ** 2).sum(axis=2)
+        d2 = np.where(valid, d2, np.inf)
+        j = np.argmin(d2, axis=1)  # the first of equals, as project
+        rows = np.arange(len(p))
+        k, tk, relk, sk = idx[rows, j], t[rows, j], rel[rows, j], s[rows, j]
+        cross = sk[:, 0] * relk[:, 1] - sk[:, 1] * relk[:, 0]
+        dist = np.sqrt(d2[rows, j]) * np.where(cross >= 0.0, 1.0, -1.0)
+        heading = np.arctan2(sk[:, 1], sk[:, 0])
+        return dist, heading, arc[k] + tk * np.sqrt(len2[k])
+
+    def project_track(self, xy: ArrayLike, window_m: float = 1.0) -> tuple[Array, Array, Array]:
+        """``project`` for a trajectory, sample after sample, keeping the arclength continuous: a
+        sample whose nearest foot is more than ``window_m`` along the line from the last one is
+        projected near the last one instead (metrics score the branch the cart drives)."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        dist, heading, arc = self.project(p)
+        prev = float(arc[0]) if len(arc) else 0.0
+        for i in range(len(p)):
+            if abs(arc[i] - prev) > window_m:
+                d, h, a = self.project_near(p[i : i + 1], prev, window_m)
+                dist[i], heading[i], arc[i] = d[0], h[0], a[0]
+            prev = float(arc[i])
         return dist, heading, arc
 
     def painted(self, arc: ArrayLike) -> NDArray[np.bool_]:
