@@ -86,3 +86,38 @@ def test_broken_world_part_and_missing_file_name_the_file(tmp_path: Path):
         load_course(tmp_path / 'missing.yaml')
     with pytest.raises(CourseError, match='no course'):
         find_course('nowhere')
+
+
+BASE = {'line': {'segments': [{'straight': 10.0}]}}
+
+
+@pytest.mark.parametrize(
+    ('extra', 'path'),
+    [
+        ({'noise': {'camera': {'noise_sdt': 3.0}}}, "noise.camera: unknown keys ['noise_sdt']"),
+        ({'noise': {'sonr': {}}}, "noise: unknown keys ['sonr']"),
+        (
+            {'obstacles': [{'type': 'cylinder', 'raduis': 0.3}]},
+            "obstacles[0]: unknown keys ['raduis']",
+        ),
+        ({'terrain': {'type': 'plane', 'slopex': 0.1}}, "terrain: unknown keys ['slopex']"),
+        ({'terrain': {'type': 'hills', 'hills': [{'x': 1, 'hight': 2}]}}, 'terrain.hills[0]'),
+        ({'success': {'max_cross_track': 0.3}}, "success: unknown keys ['max_cross_track']"),
+        ({'lane': {'half_width': 1.0}}, "lane: unknown keys ['half_width']"),
+        ({'start': {'yaw': 90}}, "start: unknown keys ['yaw']"),
+        ({'line': {'segments': [{'arc': {'radius': 5, 'angle': 90}}]}}, 'line.segments[0].arc'),
+        ({'line': {'segments': [{'straight': 5}], 'dash': {'on': 1}}}, 'line.dash'),
+        (
+            {'noise': {'camera': {'loss_script': ['blank@5-4']}}},
+            "noise.camera.loss_script item 'blank@5-4': need finite start < end",
+        ),
+        (
+            {'noise': {'camera': {'loss_script': 'flash@1-2'}}},
+            "noise.camera.loss_script item 'flash@1-2'",
+        ),
+    ],
+)
+def test_a_nested_typo_or_a_bad_loss_script_is_refused_with_its_path(extra, path) -> None:
+    with pytest.raises(CourseError) as err:
+        course_from_dict({**BASE, **extra}, Path('typo.yaml'))
+    assert path in str(err.value)

@@ -16,6 +16,7 @@ import yaml
 
 from agv_common.errors import ConfigError
 from agv_eval.errors import CourseError
+from agv_sim.camera import parse_loss_script
 from agv_sim.world import World, world_from_dict
 
 __all__ = [
@@ -98,10 +99,15 @@ def _num(section: dict[str, Any], key: str, default: float, where: str, lo: floa
     return value
 
 
-def _section(doc: dict[str, Any], key: str) -> dict[str, Any]:
+def _section(doc: dict[str, Any], key: str, known: set[str], where: str = '') -> dict[str, Any]:
+    """``doc[key]`` as a mapping with only ``known`` keys; CourseError names the path."""
     value = doc.get(key) or {}
     if not isinstance(value, dict):
-        msg = f'{key}: expected a mapping, got {value!r}'
+        msg = f'{where}{key}: expected a mapping, got {value!r}'
+        raise CourseError(msg)
+    unknown = sorted(str(k) for k in set(value) - known)
+    if unknown:
+        msg = f'{where}{key}: unknown keys {unknown} (known: {sorted(known)})'
         raise CourseError(msg)
     return value
 
@@ -122,18 +128,20 @@ def course_from_dict(doc: Any, path: Path, name: str | None = None) -> Course:
     except (TypeError, ValueError, KeyError, AttributeError) as err:
         msg = f'malformed world part: {err!r}'
         raise CourseError(msg) from None
-    nz = _section(doc, 'noise')
-    cam = nz.get('camera') or {}
-    son = nz.get('sonar') or {}
-    if not isinstance(cam, dict) or not isinstance(son, dict):
-        msg = 'noise.camera and noise.sonar must be mappings'
-        raise CourseError(msg)
+    nz = _section(doc, 'noise', {'camera', 'sonar'})
+    cam = _section(nz, 'camera', {'loss_script', 'noise_std', 'seed'}, 'noise.')
+    son = _section(nz, 'sonar', {'noise_frac', 'miss_prob', 'seed'}, 'noise.')
     loss = cam.get('loss_script', '')
     if isinstance(loss, list):
         loss = '; '.join(str(x) for x in loss)
     if not isinstance(loss, str):
         msg = f'noise.camera.loss_script: expected a string or list, got {loss!r}'
         raise CourseError(msg)
+    try:
+        parse_loss_script(loss)  # what camera_sim would refuse mid-run, refused here
+    except ConfigError as err:
+        msg = f'noise.camera.{err}'
+        raise CourseError(msg) from None
     noise = Noise(
         camera_loss_script=loss,
         camera_noise_std=float(_num(cam, 'noise_std', 3.0, 'noise.camera.', 0.0, 255.0)),
@@ -142,7 +150,7 @@ def course_from_dict(doc: Any, path: Path, name: str | None = None) -> Course:
         sonar_miss_prob=float(_num(son, 'miss_prob', 0.02, 'noise.sonar.', 0.0, 1.0)),
         sonar_seed=int(_num(son, 'seed', 1, 'noise.sonar.', 0, 2**30)),
     )
-    sc = _section(doc, 'success')
+    sc = _section(doc, 'success', set(Success.__dataclass_fields__))
     success = Success(
         end_tolerance_m=float(_num(sc, 'end_tolerance_m', 1.5, 'success.', 0.0, 100.0)),
         max_cross_track_m=float(_num(sc, 'max_cross_track_m', 0.5, 'success.', 0.0, 100.0)),
@@ -151,7 +159,7 @@ def course_from_dict(doc: Any, path: Path, name: str | None = None) -> Course:
         settle_cross_track_m=float(_num(sc, 'settle_cross_track_m', 0.1, 'success.', 0.0, 10.0)),
         settle_heading_deg=float(_num(sc, 'settle_heading_deg', 5.0, 'success.', 0.0, 90.0)),
     )
-    lane = _section(doc, 'lane')
+    lane = _section(doc, 'lane', {'half_width_m'})
     text = doc.get('description', '')
     return Course(
         name=str(doc.get('name') or name or path.stem.removesuffix('.course')),
