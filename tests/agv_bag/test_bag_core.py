@@ -214,3 +214,44 @@ def test_qos_survives_the_trip_through_bag_metadata() -> None:
     assert back.reliability == ReliabilityPolicy.BEST_EFFORT and back.depth == 5
     assert qos_to_rclpy(make_qos(depth=0)).depth == 10
     assert qos_to_rclpy(None).reliability == ReliabilityPolicy.RELIABLE
+
+
+def test_loop_passes_carry_the_clock_on_instead_of_back(tmp_path: Path) -> None:
+    pb = _playback(tmp_path, loop=True)
+    seen = []
+    now = 0
+    while pb.passes < 4:
+        for _, clock_ns in pb.due_clocked(now):
+            seen.append(clock_ns)
+        seen.append(pb.clock_ns(pb.bag_time(now)))
+        now += 10_000_000
+    assert seen == sorted(seen)
+    assert seen[-1] > 3 * 900_000_000  # three passes of 0.9 s are behind it
+
+
+def test_the_writer_thread_counts_what_a_full_queue_drops_and_loses_nothing_else(
+    tmp_path: Path,
+) -> None:
+    import threading
+
+    from agv_bag.recorder import QueuedWriter
+
+    w = BagWriter(tmp_path / 'q')
+    gate = threading.Event()
+    write = w.write
+
+    def slow(topic: str, t_ns: int, data: bytes) -> None:
+        gate.wait(10.0)  # a disk that stalls
+        write(topic, t_ns, data)
+
+    w.write = slow  # type: ignore[method-assign]
+    q = QueuedWriter(w, maxsize=5)
+    q.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', [])
+    accepted = sum(q.put('/cmd_vel', i, _twist(i)) for i in range(20))
+    gate.set()
+    q.close()
+    # five wait in the queue, one or two more are taken or written meanwhile
+    assert q.dropped['/cmd_vel'] == 20 - accepted and 4 <= accepted <= 7
+    assert [decode(r.data, r.msgtype).linear.x for r in read_bag(tmp_path / 'q')] == [
+        float(i) for i in range(accepted)
+    ]

@@ -68,3 +68,31 @@ def test_player_loops_and_plays_a_selected_start_offset(tmp_path: Path) -> None:
         assert g.spin_until(lambda: len(got) >= 9, 20.0), player.counts
         assert not player.finished and player.playback.passes >= 3
     assert got[:9] == [2.0, 3.0, 4.0] * 3
+
+
+def test_a_looping_bag_keeps_clock_monotonic_from_a_bag_that_starts_at_zero(tmp_path: Path) -> None:
+    w = BagWriter(tmp_path / 'zero')
+    w.add_topic('cmd_vel', 'geometry_msgs/msg/Twist')
+    for i in range(4):  # sim time from 0, as a recorded lockstep run starts
+        w.write('cmd_vel', i * SPACING_NS, encode(Twist()))
+    w.close()
+    with ros_graph() as g:
+        probe = g.node('probe')
+        clock_ns: list[int] = []
+        probe.create_subscription(
+            Clock, '/clock', lambda m: clock_ns.append(m.clock.sec * 10**9 + m.clock.nanosec), 10
+        )
+        got: list[float] = []
+        probe.create_subscription(Twist, 'cmd_vel', lambda m: got.append(m.linear.x), 10)
+        player = _player(g, tmp_path / 'zero', loop=True, rate=4.0)
+        assert g.spin_until(lambda: player.playback.passes >= 4 and len(got) >= 12, 20.0)
+    assert clock_ns == sorted(clock_ns) and clock_ns[0] >= 0
+    assert clock_ns[-1] >= 3 * 3 * SPACING_NS  # three passes later the clock is past the bag
+
+
+def test_waiting_for_subscribers_gives_up_after_its_timeout_and_plays(tmp_path: Path) -> None:
+    bag = _twist_bag(tmp_path / 'b', n=3)
+    with ros_graph() as g:
+        player = _player(g, bag, wait_timeout_s=0.3, remap=['cmd_vel:=nobody/listens'])
+        assert g.spin_until(lambda: player.finished, 20.0), player.counts
+        assert player.counts['published'] == 3

@@ -69,6 +69,11 @@ def _record_camera_run(bag: Path, frames: int = 8) -> bool:
                     SIM_TIME,
                     Parameter('output', value=str(bag)),
                     Parameter('topics', value=['camera/image_raw', 'line/pose']),
+                    # The tracker's own depth (sensor-data QoS): Fast DDS then delivers both
+                    # readers alike, so a frame one loses the other loses too. The recorder's
+                    # default 1000 gets frames a depth-5 reader misses, which is its purpose
+                    # but not this test's: here the bag must be exactly the tracker's input.
+                    Parameter('sensor_history_depth', value=5),
                 ],
             )
         )
@@ -305,9 +310,9 @@ def test_fuzzy_bag_replayed_in_lockstep_reproduces_cmd_vel_exactly(tmp_path: Pat
         step = _Lockstep(g, ctl)
         expected = 0
         for r in read_bag(bag):
-            if r.topic == 'cmd_vel':
+            if r.topic == '/cmd_vel':
                 expected += 1
                 step.wait_cmds(expected)
             else:
-                step.send(r.topic, decode(r.data, r.msgtype))
+                step.send(r.topic.lstrip('/').replace('clock', '/clock'), decode(r.data, r.msgtype))
         assert step.cmds == stored

@@ -4,13 +4,17 @@ No rclpy here: messages arrive and leave as CDR bytes. The writer bounds what a 
 lose: every finished MCAP chunk is flushed to the file at once, and ``flush()`` closes the pending
 chunk early (sqlite3: commits), which the recorder calls on a timer, so at most the last unflushed
 chunk is lost and ``agv_bag.repair`` can rebuild the index and metadata.
+
+rosbags 0.11 (pinned) labels its bags ``ros_distro: rosbags`` and leaves the type hash out of the
+MCAP channels; rosbag2 on Jazzy writes ``jazzy`` and a ``topic_type_hash`` beside each channel's
+``offered_qos_profiles``, so ``_JazzyWriter`` writes them as rosbag2 does.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 from rosbags.interfaces import (
     Connection,
@@ -22,6 +26,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -36,12 +41,58 @@ __all__ = [
     'bag_info',
     'make_qos',
     'normalise_type',
+    'qualified',
     'read_bag',
     'type_definition',
 ]
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+ROS_DISTRO = 'jazzy'
 _TYPESTORE: Typestore | None = None
+
+
+def _distro(metadata: str) -> str:
+    return metadata.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}')
+
+
+class _JazzyMcap(McapWriter):
+    """rosbags' MCAP writer with rosbag2's channel metadata and distro."""
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        from io import BytesIO
+
+        metadata = BytesIO()
+        for key, value in (
+            ('offered_qos_profiles', offered_qos_profiles),
+            ('topic_type_hash', connection.digest),
+        ):
+            write_string(metadata, key)
+            write_string(metadata, value)
+        self.channels.append(
+            Channel(
+                connection.id,
+                connection.msgtype,
+                connection.topic,
+                connection.ext.serialization_format,  # type: ignore[union-attr]
+                metadata.getvalue(),
+            )
+        )
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _distro(metadata))
+
+
+class _JazzyWriter(Writer):
+    STORAGE_PLUGINS: ClassVar[Mapping[StoragePlugin, Any]] = {
+        **Writer.STORAGE_PLUGINS,
+        StoragePlugin.MCAP: _JazzyMcap,
+    }
+
+    def close(self) -> None:
+        super().close()
+        self.metapath.write_text(_distro(self.metapath.read_text('utf8')), 'utf8')
 
 
 class Record(NamedTuple):
@@ -65,6 +116,12 @@ class BagInfo(NamedTuple):
     end_ns: int
     count: int
     topics: list[TopicInfo]
+
+
+def qualified(topic: str) -> str:
+    """``cmd_vel`` and ``/cmd_vel`` name the same topic (bags store the second, as rosbag2 does;
+    a bag from an older recorder has the first)."""
+    return '/' + topic.lstrip('/')
 
 
 def normalise_type(name: str) -> str:
@@ -132,7 +189,7 @@ class BagWriter:
         self.path = Path(path)
         self.storage = storage
         try:
-            self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
+            self._writer = _JazzyWriter(self.path, version=9, storage_plugin=STORAGES[storage])
             self._writer.open()
         except WriterError as err:
             raise BagError(str(err)) from None
@@ -145,6 +202,10 @@ class BagWriter:
     @property
     def topics(self) -> list[str]:
         return list(self._connections)
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """A ``custom_data`` entry of metadata.yaml (what the run was: see ``agv_bag.runinfo``)."""
+        self._writer.set_custom_data(key, value)
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
         """Register ``topic`` (once); an unknown type raises ``UnknownTypeError``."""
@@ -236,10 +297,10 @@ def read_bag(
 
     A storage that breaks mid-file raises ``BagError`` after yielding what came before it.
     """
-    wanted = set(topics)
+    wanted = {qualified(t) for t in topics}
     reader = _open(path)
     try:
-        conns = [c for c in reader.connections if not wanted or c.topic in wanted]
+        conns = [c for c in reader.connections if not wanted or qualified(c.topic) in wanted]
         if not conns:
             return
         try:

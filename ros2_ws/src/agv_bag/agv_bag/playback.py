@@ -2,7 +2,9 @@
 
 Time is passed in (steady nanoseconds), never read, so the schedule is tested without ROS. Bag
 time ``b`` plays at steady time ``origin + (b - first - offset) / rate``; with ``loop`` the next
-pass starts one poll period after the last record of the previous one.
+pass starts one poll period after the last record of the previous one. ``/clock`` never goes
+back: each pass's clock runs on from where the last one ended (``clock_ns``), so sim-time nodes
+see one monotonic time however often the bag loops.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-from agv_bag.bagfile import Record, read_bag
+from agv_bag.bagfile import Record, qualified, read_bag
 from agv_bag.errors import BagError
 from agv_common.config import param
 
@@ -36,6 +38,12 @@ class PlayerConfig:
     wait_for_subscribers: bool = param(
         False, 'hold the start until every played topic has a subscriber (then start_delay_s)'
     )
+    wait_timeout_s: float = param(
+        30.0,
+        'start anyway after waiting this long for subscribers, naming the topics without [s]',
+        0.0,
+        3600.0,
+    )
     exit_when_done: bool = param(False, 'shut the node down after the last record')
     diagnostics_period_s: float = param(1.0, 'diagnostics period [s]', 0.1, 60.0)
 
@@ -50,7 +58,7 @@ def parse_remaps(items: list[str]) -> dict[str, str]:
         if not sep or not src or not dst:
             msg = f"remap {item!r}: expected 'from:=to'"
             raise BagError(msg)
-        out[src] = dst
+        out[qualified(src)] = dst
     return out
 
 
@@ -79,6 +87,7 @@ class Playback:
         self.last_bag_ns = self.start_ns
         self.storage_errors: list[str] = []
         self.finished = False
+        self.loop_offset_ns = 0  # added to bag time on /clock: the passes before this one
 
     def start(self, now_ns: int) -> None:
         self.origin_ns = now_ns
@@ -107,18 +116,27 @@ class Playback:
         return origin + round((bag_ns - self.start_ns) / self.cfg.rate)
 
     def bag_time(self, now_ns: int) -> int:
-        """The bag time [ns] that steady time ``now_ns`` corresponds to (for /clock)."""
+        """The bag time [ns] that steady time ``now_ns`` corresponds to in this pass (never
+        before its start: between passes it waits at the start)."""
         origin = self.origin_ns if self.origin_ns is not None else now_ns
-        return self.start_ns + round((now_ns - origin) * self.cfg.rate)
+        return self.start_ns + max(0, round((now_ns - origin) * self.cfg.rate))
+
+    def clock_ns(self, bag_ns: int) -> int:
+        """What ``/clock`` says at bag time ``bag_ns`` of this pass: monotonic over loops."""
+        return bag_ns + self.loop_offset_ns
 
     def topic_out(self, topic: str) -> str:
-        return self.remaps.get(topic, topic)
+        return self.remaps.get(qualified(topic), topic)
 
     def due(self, now_ns: int) -> list[Record]:
         """Every record whose play time is at or before ``now_ns``, in bag order."""
+        return [r for r, _ in self.due_clocked(now_ns)]
+
+    def due_clocked(self, now_ns: int) -> list[tuple[Record, int]]:
+        """``due``, each record with the ``/clock`` time it plays at (its own pass's)."""
         if self.origin_ns is None:
             self.start(now_ns)
-        out: list[Record] = []
+        out: list[tuple[Record, int]] = []
         while not self.finished:
             if self._next is None:
                 if not self.cfg.loop:
@@ -127,6 +145,9 @@ class Playback:
                 # The next pass starts one poll period after this one's last record played.
                 gap_ns = max(1, round(self.cfg.poll_period_s * 1e9))
                 self.origin_ns = self.steady_for(self.last_bag_ns) + gap_ns
+                self.loop_offset_ns += (
+                    self.last_bag_ns - self.start_ns + max(1, round(gap_ns * self.cfg.rate))
+                )
                 self.last_bag_ns = self.start_ns
                 self._begin_pass()
                 if self._next is None:  # an empty selection never loops for ever
@@ -136,7 +157,7 @@ class Playback:
             rec = self._next
             if self.steady_for(rec.t_ns) > now_ns:
                 break
-            out.append(rec)
+            out.append((rec, self.clock_ns(rec.t_ns)))
             self.last_bag_ns = rec.t_ns
             self._advance()
         return out

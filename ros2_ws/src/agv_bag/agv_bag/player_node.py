@@ -17,7 +17,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from agv_bag.bagfile import BagInfo, bag_info
+from agv_bag.bagfile import BagInfo, bag_info, qualified
 from agv_bag.errors import BagError, CorruptRecordError, UnknownTypeError
 from agv_bag.playback import Playback, PlayerConfig
 from agv_bag.serde import decode, message_class, qos_to_rclpy
@@ -42,10 +42,11 @@ class PlayerNode(Node):
         self.last_corrupt = ''
         self._pubs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
+        self._wanted = {qualified(t) for t in self.playback.topics}
         for t in self.info.topics:
-            if self.playback.topics and t.name not in self.playback.topics:
+            if self.playback.topics and qualified(t.name) not in self._wanted:
                 continue
-            if self.cfg.publish_clock and t.name == '/clock':
+            if self.cfg.publish_clock and qualified(t.name) == '/clock':
                 continue
             try:
                 cls = message_class(t.msgtype)
@@ -62,6 +63,7 @@ class PlayerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_at_ns = self._steady.now().nanoseconds + round(self.cfg.start_delay_s * 1e9)
         self._waiting = self.cfg.wait_for_subscribers
+        self._wait_from_ns = self._steady.now().nanoseconds
         self._timer = self.create_timer(self.cfg.poll_period_s, self._on_timer, clock=self._steady)
         self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
         self.get_logger().info(
@@ -73,33 +75,40 @@ class PlayerNode(Node):
     def finished(self) -> bool:
         return self.playback.finished
 
-    def _publish_clock(self, bag_ns: int) -> None:
+    def _publish_clock(self, t_ns: int) -> None:
         if self._clock_pub is None:
             return
-        period_ns = round(self.cfg.clock_period_s * 1e9)
-        if bag_ns < self._next_clock_ns - period_ns:  # a loop went back to the start
-            self._next_clock_ns = bag_ns
-        if bag_ns < self._next_clock_ns:
+        t_ns = max(0, t_ns)
+        if t_ns < self._next_clock_ns:
             return
         msg = ClockMsg()
-        msg.clock.sec, msg.clock.nanosec = divmod(bag_ns, 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
         self._clock_pub.publish(msg)
-        self._next_clock_ns = bag_ns + period_ns
+        self._next_clock_ns = t_ns + round(self.cfg.clock_period_s * 1e9)
 
     def _on_timer(self) -> None:
         now_ns = self._steady.now().nanoseconds
         if self._waiting:
-            if not all(p.get_subscription_count() > 0 for p in self._pubs.values()):
+            lonely = [t for t, p in self._pubs.items() if p.get_subscription_count() == 0]
+            waited = now_ns - self._wait_from_ns >= round(self.cfg.wait_timeout_s * 1e9)
+            if lonely and not waited:
+                self.get_logger().info(
+                    f'waiting for subscribers of {lonely}', throttle_duration_sec=5.0
+                )
                 return
+            if lonely:
+                self.get_logger().warning(
+                    f'starting after {self.cfg.wait_timeout_s:g} s without subscribers of {lonely}'
+                )
             self._waiting = False
             self._start_at_ns = now_ns + round(self.cfg.start_delay_s * 1e9)
         if now_ns < self._start_at_ns or self.playback.finished:
             return
-        for rec in self.playback.due(now_ns):
+        for rec, clock_ns in self.playback.due_clocked(now_ns):
             pub = self._pubs.get(rec.topic)
             if pub is None:
                 continue
-            self._publish_clock(rec.t_ns)  # the clock never lags a message it stamps
+            self._publish_clock(clock_ns)  # the clock never lags a message it stamps
             try:
                 msg = decode(rec.data, self._types[rec.topic])
             except CorruptRecordError as err:
@@ -110,7 +119,7 @@ class PlayerNode(Node):
             pub.publish(msg)
             self.counts['published'] += 1
         if not self.playback.finished:
-            self._publish_clock(self.playback.bag_time(now_ns))
+            self._publish_clock(self.playback.clock_ns(self.playback.bag_time(now_ns)))
         elif self.counts['done'] == 0:
             self.counts['done'] = 1
             for err in self.playback.storage_errors:

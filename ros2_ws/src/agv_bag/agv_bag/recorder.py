@@ -6,18 +6,25 @@ this table (the topics of docs/architecture.md), so the usual topics are subscri
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
-from collections.abc import Iterable
+from collections import Counter
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from agv_bag.bagfile import STORAGES, normalise_type
+from rosbags.interfaces import Qos
+
+from agv_bag.bagfile import STORAGES, BagWriter, normalise_type
 from agv_bag.errors import BagError
 from agv_common.config import param
 
 __all__ = [
     'DEFAULT_TOPICS',
     'KNOWN_TYPES',
+    'QueuedWriter',
     'RecorderConfig',
     'bag_path',
     'is_sensor_topic',
@@ -51,7 +58,9 @@ DEFAULT_TOPICS = [
     *[f'sonar/{n}' for n in SONAR_NAMES],
     'cmd_vel',
     'odom',
+    'joint_states',
     'sim/ground_truth',
+    '/clock',
 ]
 
 
@@ -73,7 +82,34 @@ class RecorderConfig:
     discovery_period_s: float = param(
         0.5, 'retry period for topics of unknown type [s]', 0.05, 60.0
     )
+    history_depth: int = param(
+        1000, 'subscription history: what a slow executor turn can leave waiting', 1, 100_000
+    )
+    sensor_history_depth: int = param(
+        1000, 'the same for the sensor (best effort) topics', 1, 100_000
+    )
+    queue_size: int = param(
+        2000,
+        'messages waiting for the writer thread; beyond it messages are dropped and counted',
+        1,
+        1_000_000,
+    )
+    custom_data: list[str] = param(
+        [''], "'key=value' entries for metadata.yaml custom_data (what the run was)"
+    )
     diagnostics_period_s: float = param(1.0, 'diagnostics period [s]', 0.1, 60.0)
+
+    def custom(self) -> dict[str, str]:
+        out = {}
+        for item in self.custom_data:
+            if not item:
+                continue
+            key, sep, value = item.partition('=')
+            if not sep or not key:
+                msg = f"parameter 'custom_data': {item!r} is not 'key=value'"
+                raise BagError(msg)
+            out[key] = value
+        return out
 
     def check(self) -> None:
         if self.storage not in STORAGES:
@@ -88,6 +124,7 @@ class RecorderConfig:
             raise BagError(msg)
         for t in given:
             normalise_type(t)
+        self.custom()
 
 
 def is_sensor_topic(cfg: RecorderConfig, topic: str) -> bool:
@@ -122,3 +159,64 @@ def bag_path(cfg: RecorderConfig, root: Path, now_s: float | None = None) -> Pat
         return Path(cfg.output)
     stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime(time.time() if now_s is None else now_s))
     return root / 'out' / 'bags' / f'run_{stamp}'
+
+
+class QueuedWriter:
+    """A BagWriter fed through a bounded queue by its own thread, so a subscription callback only
+    enqueues and the executor never waits on the disk. A full queue drops the message and counts
+    it per topic (``dropped``); topics, flushes and the close are never dropped."""
+
+    def __init__(self, writer: BagWriter, maxsize: int) -> None:
+        self.writer = writer
+        self._q: queue.Queue[tuple[Any, ...]] = queue.Queue(maxsize)
+        self.dropped: Counter[str] = Counter()
+        self.errors: list[str] = []
+        self.high_water = 0  # the most messages that waited at once
+        self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
+        self._thread.start()
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos]) -> None:
+        self._q.put(('add', topic, msgtype, list(qos)))
+
+    def put(self, topic: str, t_ns: int, data: bytes) -> bool:
+        try:
+            self._q.put_nowait(('msg', topic, t_ns, data))
+        except queue.Full:
+            self.dropped[topic] += 1
+            return False
+        self.high_water = max(self.high_water, self._q.qsize())
+        return True
+
+    def flush(self) -> None:
+        self._q.put(('flush',))
+
+    def close(self) -> None:
+        """Write what is queued, then the bag's index and metadata; safe to call twice."""
+        if self._thread.is_alive():
+            self._q.put(('close',))
+            self._thread.join()
+        if not self.writer.closed:
+            self.writer.close()
+
+    def _run(self) -> None:
+        while True:
+            item = self._q.get()
+            kind = item[0]
+            if kind == 'close':
+                try:
+                    self.writer.close()
+                except (BagError, OSError) as err:
+                    self.errors.append(str(err))
+                return
+            try:
+                if kind == 'msg':
+                    self.writer.write(item[1], item[2], item[3])
+                elif kind == 'add':
+                    self.writer.add_topic(item[1], item[2], item[3])
+                else:
+                    self.writer.flush()
+            except (BagError, OSError) as err:  # a full disk: keep the count, say why
+                if kind == 'msg':
+                    self.dropped[item[1]] += 1
+                if len(self.errors) < 100:
+                    self.errors.append(str(err))

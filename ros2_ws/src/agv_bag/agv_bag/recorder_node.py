@@ -1,10 +1,14 @@
 """``recorder``: the chosen topics -> one rosbag2 bag (MCAP by default), closed on shutdown.
 
-Subscriptions are raw (the CDR bytes go to the bag untouched) and stamped with the node clock at
-receipt (sim time with ``use_sim_time``). Topics of unknown type are retried on a timer until a
-publisher shows its type. SIGINT and SIGTERM end the spin through rclpy's signal handlers and
-``node_main`` calls ``destroy_node``, which closes the bag; ``flush_period_s`` bounds what a
-hard kill loses (``bag_repair`` rebuilds such a bag).
+Subscriptions are raw (the CDR bytes go to the bag untouched), keep a deep history
+(``history_depth``) and only enqueue: a writer thread (``agv_bag.recorder.QueuedWriter``) does the
+disk work, so a slow write never makes the executor miss messages, and a queue that overflows
+counts its drops per topic in diagnostics. A message is stamped with the node clock at receipt
+(sim time with ``use_sim_time``). A topic is added to the bag at its first message, under its
+fully qualified name, with the QoS its publishers offer. Topics of unknown type are retried on a
+timer until a publisher shows its type. SIGINT and SIGTERM end the spin through rclpy's signal
+handlers and ``node_main`` calls ``destroy_node``, which drains the queue and closes the bag;
+``flush_period_s`` bounds what a hard kill loses (``bag_repair`` rebuilds such a bag).
 """
 
 from __future__ import annotations
@@ -15,11 +19,17 @@ from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from agv_bag.bagfile import BagWriter
 from agv_bag.errors import BagError
-from agv_bag.recorder import RecorderConfig, bag_path, is_sensor_topic, resolve_types
+from agv_bag.recorder import (
+    QueuedWriter,
+    RecorderConfig,
+    bag_path,
+    is_sensor_topic,
+    resolve_types,
+)
 from agv_bag.serde import message_class, qos_from_rclpy
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
@@ -38,12 +48,17 @@ class RecorderNode(Node):
         self.path = bag_path(self.cfg, Path.cwd())
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = BagWriter(self.path, self.cfg.storage)
+            writer = BagWriter(self.path, self.cfg.storage)
         except (BagError, OSError) as err:
             raise ConfigError(f'recorder: {err}') from None
+        for key, value in self.cfg.custom().items():
+            writer.set_custom_data(key, value)
+        self.writer = QueuedWriter(writer, self.cfg.queue_size)
         self.received: dict[str, int] = {}
         self.errors: dict[str, str] = {}
         self._subs: dict[str, Any] = {}
+        self._added: set[str] = set()
+        self._types: dict[str, str] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._subscribe_known()
         self._discovery = self.create_timer(
@@ -70,46 +85,66 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, msgtype: str) -> None:
         cls = message_class(msgtype)
-        qos: QoSProfile = (
-            qos_profile_sensor_data if is_sensor_topic(self.cfg, topic) else QoSProfile(depth=10)
+        sensor = is_sensor_topic(self.cfg, topic)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.cfg.sensor_history_depth if sensor else self.cfg.history_depth,
+            reliability=ReliabilityPolicy.BEST_EFFORT if sensor else ReliabilityPolicy.RELIABLE,
         )
-        offered = [qos_from_rclpy(p.qos_profile) for p in self.get_publishers_info_by_topic(topic)]
-        self.writer.add_topic(topic, msgtype, offered[:1] or [qos_from_rclpy(qos)])
-        self.received[topic] = 0
-        self._subs[topic] = self.create_subscription(
+        sub = self.create_subscription(
             cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
         )
+        self._subs[topic] = sub
+        self._types[topic] = msgtype
+        self.received[topic] = 0
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        if self.writer.closed:
-            return
+        name = self._subs[topic].topic_name  # fully qualified, as rosbag2 stores it
+        if topic not in self._added:
+            # Registered at the first message, when its publishers are known: their QoS is what
+            # a player must offer again (this subscription's own profile says nothing of it).
+            offered = [
+                qos_from_rclpy(p.qos_profile) for p in self.get_publishers_info_by_topic(name)
+            ]
+            self.writer.add_topic(name, self._types[topic], offered[:1])
+            self._added.add(topic)
         self.received[topic] += 1
-        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        self.writer.put(name, self.get_clock().now().nanoseconds, data)
 
     def _on_flush(self) -> None:
         self.writer.flush()
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
-        values: dict[str, Any] = {f'count {t}': n for t, n in self.writer.counts.items()}
-        values['bytes'] = self.writer.bytes_written
+        w = self.writer
+        values: dict[str, Any] = {f'count {t}': n for t, n in w.writer.counts.items()}
+        values.update({f'dropped {t}': n for t, n in w.dropped.items()})
+        values['dropped'] = sum(w.dropped.values())
+        values['queue_high_water'] = w.high_water
+        values['bytes'] = w.writer.bytes_written
         values['path'] = str(self.path)
         missing = [t for t in self.cfg.topics if t and t not in self._subs]
-        if self.errors:
-            return [('bag', DiagnosticsPublisher.ERROR, '; '.join(self.errors.values()), values)]
+        if self.errors or w.errors:
+            text = '; '.join([*self.errors.values(), *w.errors[-1:]])
+            return [('bag', DiagnosticsPublisher.ERROR, text, values)]
+        if w.dropped:
+            text = f'{values["dropped"]} messages dropped (writer queue full)'
+            return [('bag', DiagnosticsPublisher.WARN, text, values)]
         if missing:
             return [('bag', DiagnosticsPublisher.WARN, f'type unknown: {missing}', values)]
         return [('bag', DiagnosticsPublisher.OK, 'recording', values)]
 
     def close(self) -> None:
-        """Write the bag's index and metadata; safe to call twice."""
-        if not self.writer.closed:
-            self.writer.close()
-            total = sum(self.writer.counts.values())
-            text = f'closed {self.path}: {total} messages'
-            if self.context.ok():
-                self.get_logger().info(text)
-            else:  # after SIGINT/SIGTERM /rosout is gone; say it on stderr only
-                print(f'[INFO] [recorder]: {text}', file=sys.stderr)
+        """Write what is queued, then the bag's index and metadata; safe to call twice."""
+        if self.writer.writer.closed:
+            return
+        self.writer.close()
+        total = sum(self.writer.writer.counts.values())
+        dropped = sum(self.writer.dropped.values())
+        text = f'closed {self.path}: {total} messages, {dropped} dropped'
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after SIGINT/SIGTERM /rosout is gone; say it on stderr only
+            print(f'[INFO] [recorder]: {text}', file=sys.stderr)
 
     def destroy_node(self) -> None:
         self.close()

@@ -72,6 +72,7 @@ class CameraSimNode(Node):
         self.counts: Counter[str] = Counter()
         self.pub = self.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
         self.sub = self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
+        self._last_frame_ns = -1
         self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._on_timer)
         self.diagnostics = DiagnosticsPublisher(self, self._collect, 1.0)
         self.get_logger().info(
@@ -90,6 +91,12 @@ class CameraSimNode(Node):
             self.counts['no_truth'] += 1
             return
         now = self.get_clock().now()
+        if now.nanoseconds == self._last_frame_ns:
+            # A sim-time timer catching up after a /clock jump fires again at the same instant;
+            # a camera exposes one frame per instant (a burst would overflow sensor queues).
+            self.counts['same_instant'] += 1
+            return
+        self._last_frame_ns = now.nanoseconds
         dt = (now - Time.from_msg(self.truth.header.stamp, clock_type=now.clock_type)).nanoseconds
         pose = extrapolate(self.truth, dt * 1e-9)
         img = self.renderer.render(pose, now.nanoseconds * 1e-9)
