@@ -245,7 +245,7 @@ def test_the_writer_thread_counts_what_a_full_queue_drops_and_loses_nothing_else
         write(topic, t_ns, data)
 
     w.write = slow  # type: ignore[method-assign]
-    q = QueuedWriter(w, maxsize=5)
+    q = QueuedWriter(lambda: w, maxsize=5)
     q.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist', [])
     accepted = sum(q.put('/cmd_vel', i, _twist(i)) for i in range(20))
     gate.set()

@@ -38,6 +38,9 @@ class PlayerConfig:
     wait_for_subscribers: bool = param(
         False, 'hold the start until every played topic has a subscriber (then start_delay_s)'
     )
+    wait_topics: list[str] = param(
+        [''], "the bag topics whose subscribers are waited for ('' = every played topic)"
+    )
     wait_timeout_s: float = param(
         30.0,
         'start anyway after waiting this long for subscribers, naming the topics without [s]',

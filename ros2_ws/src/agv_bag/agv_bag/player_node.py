@@ -89,7 +89,12 @@ class PlayerNode(Node):
     def _on_timer(self) -> None:
         now_ns = self._steady.now().nanoseconds
         if self._waiting:
-            lonely = [t for t, p in self._pubs.items() if p.get_subscription_count() == 0]
+            wanted = {qualified(t) for t in self.cfg.wait_topics if t}
+            lonely = [
+                t
+                for t, p in self._pubs.items()
+                if (not wanted or qualified(t) in wanted) and p.get_subscription_count() == 0
+            ]
             waited = now_ns - self._wait_from_ns >= round(self.cfg.wait_timeout_s * 1e9)
             if lonely and not waited:
                 self.get_logger().info(

@@ -10,7 +10,7 @@ import queue
 import threading
 import time
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -164,16 +164,39 @@ def bag_path(cfg: RecorderConfig, root: Path, now_s: float | None = None) -> Pat
 class QueuedWriter:
     """A BagWriter fed through a bounded queue by its own thread, so a subscription callback only
     enqueues and the executor never waits on the disk. A full queue drops the message and counts
-    it per topic (``dropped``); topics, flushes and the close are never dropped."""
+    it per topic (``dropped``); topics, flushes and the close are never dropped.
 
-    def __init__(self, writer: BagWriter, maxsize: int) -> None:
-        self.writer = writer
+    The thread opens the bag itself (``open_writer``; sqlite3 connections belong to the thread
+    that made them) and a failure to open raises ``BagError`` here, as a direct open would.
+    """
+
+    def __init__(self, open_writer: Callable[[], BagWriter], maxsize: int) -> None:
         self._q: queue.Queue[tuple[Any, ...]] = queue.Queue(maxsize)
         self.dropped: Counter[str] = Counter()
         self.errors: list[str] = []
         self.high_water = 0  # the most messages that waited at once
-        self._thread = threading.Thread(target=self._run, name='bag-writer', daemon=True)
+        self.writer: BagWriter | None = None
+        self._opened = threading.Event()
+        self._open_error = ''
+        self._thread = threading.Thread(
+            target=self._run, args=(open_writer,), name='bag-writer', daemon=True
+        )
         self._thread.start()
+        self._opened.wait()
+        if self.writer is None:
+            raise BagError(self._open_error)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return dict(self.writer.counts) if self.writer is not None else {}
+
+    @property
+    def bytes_written(self) -> int:
+        return self.writer.bytes_written if self.writer is not None else 0
+
+    @property
+    def closed(self) -> bool:
+        return not self._thread.is_alive()
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos]) -> None:
         self._q.put(('add', topic, msgtype, list(qos)))
@@ -195,28 +218,33 @@ class QueuedWriter:
         if self._thread.is_alive():
             self._q.put(('close',))
             self._thread.join()
-        if not self.writer.closed:
-            self.writer.close()
 
-    def _run(self) -> None:
+    def _run(self, open_writer: Callable[[], BagWriter]) -> None:
+        try:
+            writer = open_writer()
+        except (BagError, OSError) as err:
+            self._open_error = str(err)
+            self._opened.set()
+            return
+        self.writer = writer
+        self._opened.set()
         while True:
             item = self._q.get()
             kind = item[0]
-            if kind == 'close':
-                try:
-                    self.writer.close()
-                except (BagError, OSError) as err:
-                    self.errors.append(str(err))
-                return
             try:
+                if kind == 'close':
+                    writer.close()
+                    return
                 if kind == 'msg':
-                    self.writer.write(item[1], item[2], item[3])
+                    writer.write(item[1], item[2], item[3])
                 elif kind == 'add':
-                    self.writer.add_topic(item[1], item[2], item[3])
+                    writer.add_topic(item[1], item[2], item[3])
                 else:
-                    self.writer.flush()
-            except (BagError, OSError) as err:  # a full disk: keep the count, say why
+                    writer.flush()
+            except Exception as err:  # the thread must outlive any one failure
                 if kind == 'msg':
                     self.dropped[item[1]] += 1
                 if len(self.errors) < 100:
-                    self.errors.append(str(err))
+                    self.errors.append(f'{kind}: {err}')
+                if kind == 'close':
+                    return

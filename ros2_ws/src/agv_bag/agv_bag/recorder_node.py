@@ -46,14 +46,18 @@ class RecorderNode(Node):
         except BagError as err:
             raise ConfigError(str(err)) from None
         self.path = bag_path(self.cfg, Path.cwd())
-        try:
+
+        def open_writer() -> BagWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             writer = BagWriter(self.path, self.cfg.storage)
+            for key, value in self.cfg.custom().items():
+                writer.set_custom_data(key, value)
+            return writer
+
+        try:
+            self.writer = QueuedWriter(open_writer, self.cfg.queue_size)
         except (BagError, OSError) as err:
             raise ConfigError(f'recorder: {err}') from None
-        for key, value in self.cfg.custom().items():
-            writer.set_custom_data(key, value)
-        self.writer = QueuedWriter(writer, self.cfg.queue_size)
         self.received: dict[str, int] = {}
         self.errors: dict[str, str] = {}
         self._subs: dict[str, Any] = {}
@@ -116,11 +120,11 @@ class RecorderNode(Node):
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
         w = self.writer
-        values: dict[str, Any] = {f'count {t}': n for t, n in w.writer.counts.items()}
+        values: dict[str, Any] = {f'count {t}': n for t, n in w.counts.items()}
         values.update({f'dropped {t}': n for t, n in w.dropped.items()})
         values['dropped'] = sum(w.dropped.values())
         values['queue_high_water'] = w.high_water
-        values['bytes'] = w.writer.bytes_written
+        values['bytes'] = w.bytes_written
         values['path'] = str(self.path)
         missing = [t for t in self.cfg.topics if t and t not in self._subs]
         if self.errors or w.errors:
@@ -135,10 +139,10 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         """Write what is queued, then the bag's index and metadata; safe to call twice."""
-        if self.writer.writer.closed:
+        if self.writer.closed:
             return
         self.writer.close()
-        total = sum(self.writer.writer.counts.values())
+        total = sum(self.writer.counts.values())
         dropped = sum(self.writer.dropped.values())
         text = f'closed {self.path}: {total} messages, {dropped} dropped'
         if self.context.ok():

@@ -12,6 +12,7 @@ player:
     poll_period_s: 0.002
     start_delay_s: 0.5
     wait_for_subscribers: false
+    wait_topics: ['']          # '' = every played topic
     wait_timeout_s: 30.0       # then start anyway, naming the topics nobody subscribes
     exit_when_done: true       # the process ends after the last record (not with loop)
     diagnostics_period_s: 1.0

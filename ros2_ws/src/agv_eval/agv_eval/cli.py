@@ -35,6 +35,7 @@ def _run(args: argparse.Namespace) -> int:
             launcher=args.launcher,
             duration_s=args.duration,
             bag=args.bag,
+            storage=args.storage,
         )
     else:
         if args.bag:
@@ -136,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument('--duration', type=float, default=0.0, help="sim seconds; 0: the course's")
     r.add_argument('--record', action='store_true', help='also keep runlog.json')
     r.add_argument('--bag', default='', help='processes: also record a rosbag2 bag into this dir')
+    r.add_argument(
+        '--storage', choices=['mcap', 'sqlite3'], default='', help='the bag storage (mcap)'
+    )
     r.add_argument('--out', default='out')
     p = sub.add_parser('report', help='sweep courses x controllers x seeds, write report.md')
     p.add_argument('--courses', nargs='*', default=[])

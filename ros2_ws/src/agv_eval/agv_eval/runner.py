@@ -287,9 +287,11 @@ def run_processes(
     duration_s: float = 0.0,
     wall_timeout_s: float = 3600.0,
     bag: str = '',
+    storage: str = '',
 ) -> RunResult:
     """Run every node as its own process; logs of each node go to ``out_dir/<node>.log``.
-    With ``bag``, agv_bag's recorder records the run into that rosbag2 directory too."""
+    With ``bag``, agv_bag's recorder records the run into that rosbag2 directory too (``storage``
+    mcap or sqlite3; '' = the recorder's default), with the run in its ``custom_data``."""
     spec = controller(controller_name)
     out_dir.mkdir(parents=True, exist_ok=True)
     port_file = out_dir / 'galil.port'
@@ -332,7 +334,19 @@ def run_processes(
         )
         if bag:
             recorder = NodeLaunch('agv_bag', 'recorder', 'agv_bag.recorder_node:RecorderNode')
-            start(recorder, {'use_sim_time': True, 'output': bag})
+            # What scripts/replay needs to start the same perception and control again: the
+            # nodes that turn the recorded inputs into line/pose and cmd_vel, with the run's
+            # overrides (the course's speed limit among them).
+            replay = [
+                {'package': n.package, 'executable': n.executable, 'overrides': n.overrides}
+                for n in plan
+                if n.executable in ('line_tracker', spec.executable)
+            ]
+            custom = [f'agv.run={json.dumps(meta)}', f'agv.replay={json.dumps(replay)}']
+            over: dict[str, Any] = {'use_sim_time': True, 'output': bag, 'custom_data': custom}
+            if storage:
+                over['storage'] = storage
+            start(recorder, over)
         # cart_sim's first step waits for the other processes' publishers (which exist once
         # their nodes have loaded, compiled kernels included); after that a participant silent
         # this long is left out.
