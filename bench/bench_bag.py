@@ -2,9 +2,10 @@
 
 Recording: one process, one executor; a feeder publishes 640x480 mono8 images at 30 Hz, six
 sonar ranges at 10 Hz each, line/pose at 30 Hz and cmd_vel at 20 Hz for ``RECORD_S`` wall
-seconds into the real ``recorder`` node (MCAP). Drops are what was published minus what was
-written. The raw figure writes the same images straight through ``BagWriter``. Replay: the real
-``player`` plays a 30 Hz Twist bag; the error is each arrival's steady time minus its planned
+seconds into the real ``recorder`` node (MCAP), once on an idle machine and once with both cores
+kept busy by two other processes. Drops are what was published minus what was written; the
+queue's own drops are those the recorder counted. The raw figure writes the same images straight
+through ``BagWriter``. Replay: the real ``player`` plays a 30 Hz Twist bag; the error is each arrival's steady time minus its planned
 time (recorded offset, plus the median lag of all arrivals as the schedule's origin).
 """
 
@@ -99,7 +100,26 @@ def _spin_until(ex: object, pred: object, timeout_s: float) -> bool:
     return True
 
 
-def _recording(tmp: Path) -> Iterator[Figure]:
+def _recording(tmp: Path, loaded: bool = False) -> Iterator[Figure]:
+    """With ``loaded``, two processes keep both cores busy while it records (a field laptop
+    running the stack, a build, a viewer): what the issue saw drop 9 images in one stall."""
+    import subprocess
+
+    burners = (
+        [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+        if loaded
+        else []
+    )
+    name = 'record_loaded' if loaded else 'record'
+    try:
+        yield from _record(tmp / name, name)
+    finally:
+        for b in burners:
+            b.kill()
+            b.wait()
+
+
+def _record(out: Path, name: str) -> Iterator[Figure]:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     ex = make_executor(ctx, 'events')
@@ -108,7 +128,7 @@ def _recording(tmp: Path) -> Iterator[Figure]:
         rec = RecorderNode(
             context=ctx,
             parameter_overrides=[
-                Parameter('output', value=str(tmp / 'rec')),
+                Parameter('output', value=str(out)),
                 Parameter('topics', value=topics),
             ],
         )
@@ -121,15 +141,18 @@ def _recording(tmp: Path) -> Iterator[Figure]:
         t0 = time.monotonic()
         _spin_until(ex, lambda: time.monotonic() - t0 > RECORD_S, RECORD_S + 1)
         feed.running = False
-        _spin_until(ex, lambda: sum(rec.writer.counts.values()) >= feed.sent, 2.0)
+        _spin_until(ex, lambda: sum(rec.received.values()) >= feed.sent, 2.0)
         elapsed = time.monotonic() - t0
+        rec.close()  # drains the writer queue
         written = sum(rec.writer.counts.values())
         mbytes = rec.writer.bytes_written / 1e6
-        rec.close()
-        yield Figure('bag.record_msgs_per_s', round(written / elapsed, 1), 'msg/s')
-        yield Figure('bag.record_mb_per_s', round(mbytes / elapsed, 2), 'MB/s')
-        yield Figure('bag.record_images', rec.writer.counts.get('camera/image_raw', 0), 'msgs')
-        yield Figure('bag.record_dropped', feed.sent - written, 'msgs')
+        yield Figure(f'bag.{name}_msgs_per_s', round(written / elapsed, 1), 'msg/s')
+        yield Figure(f'bag.{name}_mb_per_s', round(mbytes / elapsed, 2), 'MB/s')
+        images = rec.writer.counts.get('/camera/image_raw', 0)
+        yield Figure(f'bag.{name}_images', images, 'msgs')
+        yield Figure(f'bag.{name}_dropped', feed.sent - written, 'msgs')
+        yield Figure(f'bag.{name}_queue_dropped', sum(rec.writer.dropped.values()), 'msgs')
+        yield Figure(f'bag.{name}_queue_high_water', rec.writer.high_water, 'msgs')
         for n in (rec, feed):
             ex.remove_node(n)
             n.destroy_node()
@@ -200,5 +223,6 @@ def run() -> Iterator[Figure]:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         yield from _recording(tmp)
+        yield from _recording(tmp, loaded=True)
         yield from _raw_writer(tmp)
         yield from _replay(tmp)
