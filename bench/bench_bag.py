@@ -5,8 +5,9 @@ sonar ranges at 10 Hz each, line/pose at 30 Hz and cmd_vel at 20 Hz for ``RECORD
 seconds into the real ``recorder`` node (MCAP), once on an idle machine and once with both cores
 kept busy by two other processes. Drops are what was published minus what was written; the
 queue's own drops are those the recorder counted. The raw figure writes the same images straight
-through ``BagWriter``. Replay: the real ``player`` plays a 30 Hz Twist bag; the error is each arrival's steady time minus its planned
-time (recorded offset, plus the median lag of all arrivals as the schedule's origin).
+through ``BagWriter``. Replay: the real ``player`` plays a 30 Hz Twist bag; the error is each
+arrival's steady time minus its planned time (recorded offset, plus the median lag of all
+arrivals as the schedule's origin).
 """
 
 from __future__ import annotations
