@@ -79,3 +79,18 @@ def test_rogue_commands_are_dropped_or_limited() -> None:
         rig.drive(1e308, 1e308, 4.0)
         w = rig.truth.twist.twist.angular.z
         assert 0.0 < w <= 2.0 + 1e-3
+
+
+def test_diagnostics_go_on_when_sim_time_stalls() -> None:
+    with ros_graph() as g:
+        rig = Rig(g)
+        rig.drive(0.5, 0.0, 1.0)
+        g.executor.remove_node(rig.sim)  # the simulator hangs: /clock stops
+        rig.diag.clear()
+        assert g.spin_until(
+            lambda: sum(s.name.startswith('galil_servo') for d in rig.diag for s in d.status) >= 2,
+            timeout_s=10.0,
+        )
+        status = next(s for d in rig.diag for s in d.status if s.name.startswith('galil_servo'))
+        assert status.hardware_id == rig.servo.cfg.servo.url  # the device, not the node
+        g.executor.add_node(rig.sim)

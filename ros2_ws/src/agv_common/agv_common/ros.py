@@ -13,6 +13,7 @@ from typing import Any, TypeVar
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -144,7 +145,9 @@ def params_from_yaml(path: str | os.PathLike[str], node_name: str) -> list[Param
 
 
 class DiagnosticsPublisher:
-    """Publishes one node's DiagnosticStatus entries on ``/diagnostics`` at a fixed rate."""
+    """Publishes one node's DiagnosticStatus entries on ``/diagnostics`` at a fixed rate of wall
+    time (a steady timer): a driver whose simulator stalled or died still says so, where a
+    sim-time timer would fall silent with the clock. The stamp is the node's clock."""
 
     OK = DiagnosticStatus.OK
     WARN = DiagnosticStatus.WARN
@@ -156,11 +159,14 @@ class DiagnosticsPublisher:
         node: Node,
         collect: Callable[[], list[tuple[str, int, str, Mapping[str, Any]]]],
         period_s: float = 1.0,
+        hardware_id: str = '',
     ) -> None:
         self._node = node
         self._collect = collect
+        self.hardware_id = hardware_id or node.get_fully_qualified_name()  # the device, if any
         self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._timer = node.create_timer(period_s, self.publish)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = node.create_timer(period_s, self.publish, clock=steady)
 
     def publish(self) -> None:
         msg = DiagnosticArray()
@@ -171,7 +177,7 @@ class DiagnosticsPublisher:
                     level=bytes([level]) if isinstance(level, int) else level,
                     name=f'{self._node.get_name()}: {name}',
                     message=message,
-                    hardware_id=self._node.get_fully_qualified_name(),
+                    hardware_id=self.hardware_id,
                     values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
                 )
             )

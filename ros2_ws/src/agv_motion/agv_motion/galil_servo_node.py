@@ -50,7 +50,7 @@ class GalilServoNode(Node):
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.timer = self.create_timer(1.0 / self.cfg.servo.feedback_rate_hz, self._tick)
-        self.diag = DiagnosticsPublisher(self, self._diagnostics)
+        self.diag = DiagnosticsPublisher(self, self._diagnostics, hardware_id=self.cfg.servo.url)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

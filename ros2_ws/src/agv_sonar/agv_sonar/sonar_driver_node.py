@@ -44,7 +44,9 @@ class SonarDriverNode(Node):
         sim = self.get_parameter('use_sim_time').value
         self._link_clock = self.get_clock() if sim else Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(self.cfg.poll_period_s, self._poll, clock=self._link_clock)
-        self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
+        self._diag = DiagnosticsPublisher(
+            self, self._collect, self.cfg.diagnostics_period_s, hardware_id=self.cfg.port_url
+        )
 
     def _open(self, now_s: float) -> None:
         try:
