@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from agv_bag.runinfo import replay_launches
+from agv_eval.domains import lease_domain
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -30,8 +31,13 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_a_recorded_run_replays_through_the_scripts_with_its_own_parameters(
     tmp_path: Path,
 ) -> None:
+    with lease_domain() as domain:  # its own DDS domain: nothing else in the suite talks on it
+        _record_and_replay(tmp_path, domain)
+
+
+def _record_and_replay(tmp_path: Path, domain: int) -> None:
     bag = tmp_path / 'bag'
-    env = {**os.environ, 'AGV_REPLAY_LOGS': str(tmp_path / 'logs')}
+    env = {**os.environ, 'AGV_REPLAY_LOGS': str(tmp_path / 'logs'), 'ROS_DOMAIN_ID': str(domain)}
     out = subprocess.run(
         [str(ROOT / 'scripts/record'), 'curved', '--duration', '6', '--out', str(bag)],
         env=env,
@@ -44,7 +50,7 @@ def test_a_recorded_run_replays_through_the_scripts_with_its_own_parameters(
     assert launches['fuzzy_controller']['top_speed_mps'] == 1.8  # the course's limit
 
     ctx = Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, domain_id=domain)
     try:
         node = Node('probe', context=ctx)
         now = [0.0]
@@ -89,5 +95,10 @@ def test_a_recorded_run_replays_through_the_scripts_with_its_own_parameters(
     err = liv[nearest, 1:] - rec[:, 1:]
     settled = rec[:, 0] >= 2.0
     rms = np.sqrt((err[settled] ** 2).mean(axis=0))
-    assert rms[0] <= 0.02 and rms[1] <= 0.02, rms
+    bad = [
+        (round(t, 2), round(e[0], 3))
+        for t, e in zip(rec[:, 0], err, strict=True)
+        if abs(e[0]) > 0.02
+    ]
+    assert rms[0] <= 0.02 and rms[1] <= 0.02, (rms, bad[:40])
     assert np.sqrt((err[:, 0] ** 2).mean()) <= 0.1  # the whole run, start-up included
