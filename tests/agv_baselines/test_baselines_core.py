@@ -257,7 +257,7 @@ def test_sonar_stop_distance_stops_and_stale_sonars_cap_the_speed(name: str) -> 
         core.on_range('right', 3.0, t)
         cmd = core.step(t)
     assert cmd.situation is Situation.LINE_CLEAR
-    assert cmd.speed_mps == pytest.approx(0.3)  # blind_speed_mps
+    assert cmd.speed_mps == pytest.approx(0.42)  # blind_speed_mps
     assert core.counters['stale_sonar_steps'] > 0
 
 

@@ -75,7 +75,7 @@ def test_a_sweep_gives_identical_metrics_with_one_job_and_with_two(courses, tmp_
     assert main([*args, '--seeds', '1', '--jobs', '2', '--out', str(tmp_path / 'two')]) == 0
     one, two = _metrics(tmp_path / 'one'), _metrics(tmp_path / 'two')
     assert len(one) == 4
-    assert all(d['metrics']['progress_m'] > 1.5 for d in one.values())
+    assert all(d['metrics']['progress_m'] > 2.0 for d in one.values())
     assert one == two
     for d in (tmp_path / 'two').glob('*/*/seed0'):
         assert {p.name for p in d.iterdir()} >= {'metrics.json', 'path.png', 'runlog.json'}
@@ -129,7 +129,7 @@ def test_a_sweep_joins_a_cluster_started_with_ray_start_and_leaves_it_running(
         doc = json.loads(
             (tmp_path / 'bend' / 'pure_pursuit' / 'seed0' / 'metrics.json').read_text()
         )
-        assert doc['metrics']['progress_m'] > 1.5
+        assert doc['metrics']['progress_m'] > 2.0
         assert head.poll() is None  # the sweep disconnected; the cluster runs on
     finally:
         head.terminate()  # `ray start --block` stops what it started on SIGTERM

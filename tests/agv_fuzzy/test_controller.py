@@ -123,7 +123,7 @@ def test_silent_sonars_cap_the_speed_and_are_counted() -> None:
         cmd = c.step(t)
         t += 0.05
     assert cmd is not None
-    assert cmd.speed_mps == pytest.approx(0.3)  # blind_speed_mps
+    assert cmd.speed_mps == pytest.approx(0.42)  # blind_speed_mps
     assert c.counters['stale_sonar_steps'] == c.counters['steps']
 
 

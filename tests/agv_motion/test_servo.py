@@ -188,19 +188,17 @@ def test_after_a_watchdog_stop_the_driver_begins_again_with_its_next_command() -
     assert servo.counters['rejected'] == 0
 
 
-def test_a_zero_twist_is_an_emergency_stop_and_the_next_command_drives_on() -> None:
+def test_a_zero_twist_stops_on_the_jog_profile_after_a_timeout_restored_it() -> None:
     servo, sim, _ = make()
     cruise(servo, sim)
+    stopping_distance(sim, lambda: servo.tick(sim.time_s))  # a timeout: the hard DC
+    run(servo, sim, 4.0, 1.5)  # the next command restores the jog DC
+    jog = servo.cfg.kinematics.to_counts(servo.cfg.limits.max_accel_rps2)
+    assert sim.controller.axes['A'].dc == pytest.approx(jog, abs=1)
     d = stopping_distance(
         sim, lambda: (servo.command(0.0, 0.0, sim.time_s), servo.tick(sim.time_s))
     )
-    assert 0.38 < d < 0.45  # 1.5^2 / (2 x 2.76 m/s^2) = 0.41 m
-    assert servo.counters['zero_twist_stops'] == 1
-    run(servo, sim, 4.0, 1.0)
-    assert sim.state.v == pytest.approx(1.0, abs=0.02)
-    assert sim.controller.axes['A'].dc == pytest.approx(
-        servo.cfg.kinematics.to_counts(servo.cfg.limits.max_accel_rps2), abs=1
-    )  # the jog profile's DC is back
+    assert 1.1 < d < 1.35  # 1.5^2 / (2 x 0.92 m/s^2) = 1.22 m: a controller's own stop
 
 
 def test_reverse_is_held_to_its_own_limit() -> None:

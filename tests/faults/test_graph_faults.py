@@ -60,7 +60,7 @@ def test_a_stalled_sonar_stream_caps_the_speed_and_says_so_until_it_returns() ->
     t0, t1 = float(seen['stalled']), float(seen['resumed'])
     assert _speed(r.log, 3.0, t0).max() > 1.2
     # sonar_timeout_s (1 s) after the last frame the cap holds; braking to it takes a moment more
-    assert _speed(r.log, t0 + 2.5, t1).max() <= 0.3 + 0.01
+    assert _speed(r.log, t0 + 2.5, t1).max() <= 0.42 + 0.01
     _name, level, message, values = seen['diag']
     assert level == DiagnosticsPublisher.WARN and 'sonar stale' in message
     assert values['sonar_blind'] is True

@@ -13,7 +13,7 @@ stanley:
     pose_timeout_s: 0.5
     sonar_timeout_s: 1.0
     lost_speed_fraction: 0.2
-    blind_speed_mps: 0.3
+    blind_speed_mps: 0.42
     lost_timeout_s: 3.0
     stop_distance_m: 0.8
     brake_decel_mps2: 0.9     # speed capped to stop before stop_distance_m from the nearest echo

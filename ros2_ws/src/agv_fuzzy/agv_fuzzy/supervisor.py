@@ -48,9 +48,9 @@ class FollowerConfig:
     )
     lost_speed_fraction: float = param(0.2, 'speed fraction while vision is lost', 0.0, 1.0)
     blind_speed_mps: float = param(
-        0.3,
-        'speed cap while any sonar is stale or silent: an emergency stop from it (0.1 s to '
-        "react, 2.8 m/s^2) takes 5 cm, inside the sonars' 0.15 m minimum range [m/s]",
+        0.42,
+        'speed cap while any sonar is stale or silent: a stop from it (0.1 s to react, the '
+        "jog profile's 0.92 m/s^2) takes 0.14 m, inside the sonars' 0.15 m minimum range [m/s]",
         0.0,
         1.0,
     )

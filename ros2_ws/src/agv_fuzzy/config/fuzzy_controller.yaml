@@ -12,7 +12,7 @@ fuzzy_controller:
     pose_timeout_s: 0.5
     sonar_timeout_s: 1.0
     lost_speed_fraction: 0.2
-    blind_speed_mps: 0.3
+    blind_speed_mps: 0.42
     lost_timeout_s: 3.0
     stop_distance_m: 0.5      # 0.8 froze the cart beside a barrel 0.6 m from its body (obstacle_curve)
     ahead_distance_m: 2.5     # 3.0 took barrels outside a curve for obstacles ahead

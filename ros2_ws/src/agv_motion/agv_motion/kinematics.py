@@ -68,7 +68,7 @@ class Limits:
     )
     estop_decel_rps2: float = param(
         12.0,
-        'Wheel deceleration of an emergency stop (timeout, watchdog, zero twist); the amplifiers '
+        'Wheel deceleration of an emergency stop (cmd_vel timeout, watchdog); the amplifiers '
         'allow about 14 on the flat with both wheels braking [rad/s^2]',
         0.01,
         1000.0,

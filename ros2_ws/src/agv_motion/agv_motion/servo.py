@@ -4,10 +4,11 @@ The node calls ``tick(now)`` at the feedback rate and ``command(v, w, now)`` for
 time is passed in, so the same code runs on wall time, sim time and in tests. The controller is
 driven in jog mode (``JG`` wheel speeds, ``BG`` once) and read back with ``TP``/``TV`` every tick.
 
-Stopping for safety is not the jog profile: a cmd_vel timeout, a zero twist (how a controller says
-"stop now") and the controller-side watchdog (``agv_motion.watchdog``, whose heartbeat every tick
-refreshes) stop with ``ST`` at ``limits.estop_decel_rps2``, the deceleration the amplifiers can
-deliver; the next command restores the gentler ``DC``. Only the first connect runs on the
+Stopping with nobody in control is not the jog profile: a cmd_vel timeout and the controller-side
+watchdog (``agv_motion.watchdog``, whose heartbeat every tick refreshes) stop with ``ST`` at
+``limits.estop_decel_rps2``, the deceleration the amplifiers can deliver; the next command
+restores the gentler ``DC``. A zero twist is a command like any other (the jog profile): the
+controllers are tuned on it (see docs/architecture.md). Only the first connect runs on the
 caller's thread (the node makes it before it spins); every later one runs in a background
 thread, so a controller that does not answer never stalls the executor.
 """
@@ -80,6 +81,11 @@ class Feedback(NamedTuple):
     w_rps: float
 
 
+def _close_transport(f: Future[Transport]) -> None:
+    if not f.cancelled() and f.exception() is None:
+        f.result().close()
+
+
 class GalilServo:
     """Owns the link to one two-axis Galil controller (A = left wheel, B = right wheel)."""
 
@@ -119,7 +125,6 @@ class GalilServo:
             'rejected': 0,
             'dropped_non_finite': 0,
             'timeouts_stop': 0,
-            'zero_twist_stops': 0,
             'watchdog_stops': 0,
             'protocol_errors': 0,
         }
@@ -230,21 +235,15 @@ class GalilServo:
                 self.client.send('ST AB', now_s)
             self.client.transport.close()
             self.client = None
-        if self._connecting is not None:
-            self._connecting.cancel()
-            if self._connecting.done() and not self._connecting.cancelled():
-                with contextlib.suppress(TransportError):
-                    self._connecting.result().close()
-            self._connecting = None
+        pending, self._connecting = self._connecting, None
+        if pending is not None and not pending.cancel():
+            pending.add_done_callback(_close_transport)  # a connect still running: close it
         if self._owns_executor and self._executor is not None:
             self._executor.shutdown(wait=False, cancel_futures=True)
 
     # -- commands ---------------------------------------------------------------------------
     def command(self, v_mps: float, w_rps: float, now_s: float) -> bool:
-        """Send a body twist as wheel jog speeds; False if dropped (non-finite or no link).
-
-        A zero twist while the wheels jog is an emergency stop (ST at the emergency deceleration).
-        """
+        """Send a body twist as wheel jog speeds; False if dropped (non-finite or no link)."""
         if not (math.isfinite(v_mps) and math.isfinite(w_rps)):
             self.counters['dropped_non_finite'] += 1
             return False
@@ -256,11 +255,6 @@ class GalilServo:
         sl, sr = self._signs()
         jl, jr = round(sl * kin.to_counts(left)), round(sr * kin.to_counts(right))
         try:
-            if jl == 0 and jr == 0:
-                if self._jogging:
-                    self._safety_stop(self.client, now_s)
-                    self.counters['zero_twist_stops'] += 1
-                return True
             if self._hard_dc:
                 acc = self._jog_accel
                 self.client.send(f'DC {acc},{acc}', now_s)
