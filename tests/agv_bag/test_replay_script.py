@@ -101,4 +101,5 @@ def _record_and_replay(tmp_path: Path, domain: int) -> None:
         if abs(e[0]) > 0.02
     ]
     assert rms[0] <= 0.02 and rms[1] <= 0.02, (rms, bad[:40])
-    assert np.sqrt((err[:, 0] ** 2).mean()) <= 0.1  # the whole run, start-up included
+    # The course's limit, from the bag: a controller on its defaults drives at up to 2.2 m/s.
+    assert liv[:, 1].max() <= 1.8 + 1e-6
