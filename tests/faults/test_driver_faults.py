@@ -93,4 +93,6 @@ def test_diagnostics_go_on_when_sim_time_stalls() -> None:
         )
         status = next(s for d in rig.diag for s in d.status if s.name.startswith('galil_servo'))
         assert status.hardware_id == rig.servo.cfg.servo.url  # the device, not the node
+        values = {kv.key: kv.value for kv in status.values}
+        assert values['odometry_reanchors'] == '0' and values['watchdog_stops'] == '0'
         g.executor.add_node(rig.sim)

@@ -91,6 +91,7 @@ class GalilServoNode(Node):
             level, message = DiagnosticsPublisher.ERROR, f'disconnected: {s.last_error}'
         values: dict[str, Any] = dict(s.counters)
         values['last_error'] = s.last_error
+        values['odometry_reanchors'] = s.odometry.jumps  # a controller reset under the driver
         if s.client is not None:
             values['commands_sent'] = s.client.sent
             values['commands_rejected'] = s.client.rejected
