@@ -14,7 +14,7 @@ from typing import Any, TypeVar
 
 from agv_common.errors import ConfigError
 
-__all__ = ['ParamSpec', 'param', 'spec_of', 'validate']
+__all__ = ['ParamSpec', 'check_keys', 'param', 'spec_of', 'validate']
 
 T = TypeVar('T')
 
@@ -67,3 +67,16 @@ def validate(cfg: T) -> T:
                 )
                 raise ConfigError(msg)
     return cfg
+
+
+def check_keys(d: Any, allowed: set[str], where: str) -> dict[str, Any]:
+    """``d`` as a mapping whose keys are all ``allowed``; ConfigError names a typo by its path
+    (``obstacles[0]: unknown keys ['raduis']``), which would otherwise mean a silent default."""
+    if not isinstance(d, dict):
+        msg = f'{where}: expected a mapping, got {d!r}'
+        raise ConfigError(msg)
+    unknown = sorted(str(k) for k in set(d) - allowed)
+    if unknown:
+        msg = f'{where}: unknown keys {unknown} (known: {sorted(allowed)})'
+        raise ConfigError(msg)
+    return d

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from agv_common.config import check_keys
 from agv_common.errors import ConfigError
 from agv_eval.errors import CourseError
 from agv_sim.camera import parse_loss_script
@@ -101,15 +102,10 @@ def _num(section: dict[str, Any], key: str, default: float, where: str, lo: floa
 
 def _section(doc: dict[str, Any], key: str, known: set[str], where: str = '') -> dict[str, Any]:
     """``doc[key]`` as a mapping with only ``known`` keys; CourseError names the path."""
-    value = doc.get(key) or {}
-    if not isinstance(value, dict):
-        msg = f'{where}{key}: expected a mapping, got {value!r}'
-        raise CourseError(msg)
-    unknown = sorted(str(k) for k in set(value) - known)
-    if unknown:
-        msg = f'{where}{key}: unknown keys {unknown} (known: {sorted(known)})'
-        raise CourseError(msg)
-    return value
+    try:
+        return check_keys(doc.get(key) or {}, known, f'{where}{key}')
+    except ConfigError as err:
+        raise CourseError(str(err)) from None
 
 
 def course_from_dict(doc: Any, path: Path, name: str | None = None) -> Course:

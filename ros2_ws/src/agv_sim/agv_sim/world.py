@@ -30,6 +30,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from agv_common.config import check_keys
 from agv_common.errors import ConfigError
 
 __all__ = ['Line', 'Obstacle', 'Terrain', 'World', 'load_world']
@@ -261,7 +262,7 @@ def _segments_to_points(start: tuple[float, float, float], segs: list[Any], step
                 pts.append((x + math.cos(yaw) * length * k / n, y + math.sin(yaw) * length * k / n))
             x, y = pts[-1]
         elif kind == 'arc':
-            _keys(val, {'radius', 'angle_deg'}, f'line.segments[{i}].arc')
+            check_keys(val, {'radius', 'angle_deg'}, f'line.segments[{i}].arc')
             r = float(val['radius'])
             ang = math.radians(float(val['angle_deg']))  # positive: turn left
             if r <= 0.0:
@@ -280,18 +281,6 @@ def _segments_to_points(start: tuple[float, float, float], segs: list[Any], step
             msg = f'line.segments[{i}]: unknown segment kind {kind!r} (straight, arc)'
             raise ConfigError(msg)
     return np.array(pts, dtype=float)
-
-
-def _keys(d: Any, allowed: set[str], where: str) -> dict[str, Any]:
-    """``d`` as a mapping whose keys are all ``allowed``; ConfigError names a typo's path."""
-    if not isinstance(d, dict):
-        msg = f'{where}: expected a mapping, got {d!r}'
-        raise ConfigError(msg)
-    unknown = sorted(str(k) for k in set(d) - allowed)
-    if unknown:
-        msg = f'{where}: unknown keys {unknown} (known: {sorted(allowed)})'
-        raise ConfigError(msg)
-    return d
 
 
 def _f(d: dict[str, Any], key: str, default: float) -> float:
@@ -317,9 +306,11 @@ def world_from_dict(doc: dict[str, Any], step_m: float = 0.05) -> World:
     if not isinstance(doc, dict):
         msg = 'a world file must be a YAML mapping'
         raise ConfigError(msg)
-    st = _keys(doc.get('start', {}) or {}, {'x', 'y', 'yaw_deg'}, 'start')
+    st = check_keys(doc.get('start', {}) or {}, {'x', 'y', 'yaw_deg'}, 'start')
     start = (_f(st, 'x', 0.0), _f(st, 'y', 0.0), math.radians(_f(st, 'yaw_deg', 0.0)))
-    ln = _keys(doc.get('line') or {}, {'points', 'segments', 'width_m', 'style', 'dash'}, 'line')
+    ln = check_keys(
+        doc.get('line') or {}, {'points', 'segments', 'width_m', 'style', 'dash'}, 'line'
+    )
     if 'points' in ln:
         pts = np.asarray(ln['points'], dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2 or not np.isfinite(pts).all():
@@ -330,7 +321,7 @@ def world_from_dict(doc: dict[str, Any], step_m: float = 0.05) -> World:
     else:
         msg = 'line: give either points or segments'
         raise ConfigError(msg)
-    dash = _keys(ln.get('dash') or {}, {'on_m', 'off_m'}, 'line.dash')
+    dash = check_keys(ln.get('dash') or {}, {'on_m', 'off_m'}, 'line.dash')
     style = ln.get('style', 'bright')
     if style not in ('bright', 'dark'):
         msg = f"line.style: 'bright' or 'dark', got {style!r}"
@@ -342,7 +333,7 @@ def world_from_dict(doc: dict[str, Any], step_m: float = 0.05) -> World:
         dash_on_m=_f(dash, 'on_m', 0.0),
         dash_off_m=_f(dash, 'off_m', 0.0),
     )
-    tr = _keys(
+    tr = check_keys(
         doc.get('terrain') or {'type': 'flat'}, {'type', 'slope_x', 'slope_y', 'hills'}, 'terrain'
     )
     kind = tr.get('type', 'flat')
@@ -354,7 +345,7 @@ def world_from_dict(doc: dict[str, Any], step_m: float = 0.05) -> World:
         hills = tuple(
             (_f(h, 'x', 0.0), _f(h, 'y', 0.0), _f(h, 'h', 0.0), _f(h, 'sigma', 1.0))
             for j, h in enumerate(tr.get('hills', []))
-            if _keys(h, {'x', 'y', 'h', 'sigma'}, f'terrain.hills[{j}]')
+            if check_keys(h, {'x', 'y', 'h', 'sigma'}, f'terrain.hills[{j}]')
         )
         terrain = Terrain(hills=hills)
     else:
@@ -362,7 +353,7 @@ def world_from_dict(doc: dict[str, Any], step_m: float = 0.05) -> World:
         raise ConfigError(msg)
     obstacles = []
     for i, ob in enumerate(doc.get('obstacles') or []):
-        _keys(ob, _OBSTACLE_KEYS, f'obstacles[{i}]')
+        check_keys(ob, _OBSTACLE_KEYS, f'obstacles[{i}]')
         kind = ob.get('type')
         if kind not in ('cylinder', 'box'):
             msg = f'obstacles[{i}].type: cylinder or box, got {kind!r}'
