@@ -14,6 +14,7 @@
   <exec_depend>agv_vision</exec_depend>
   <exec_depend>agv_sonar</exec_depend>
   <exec_depend>agv_fuzzy</exec_depend>
+  <exec_depend>agv_bag</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
