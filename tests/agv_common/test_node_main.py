@@ -78,3 +78,35 @@ def test_unknown_overrides_are_refused_but_qos_overrides_pass() -> None:
         bad.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_a_shutdown_that_hangs_in_rclpy_still_ends_the_process() -> None:
+    import signal
+
+    code = """
+import sys, time
+from rclpy.node import Node
+from agv_common.ros import node_main
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.create_timer(0.05, lambda: print('up', flush=True))
+
+    def destroy_node(self):
+        time.sleep(60)  # what rclpy's destroy_node was seen doing after a SIGINT
+
+sys.exit(node_main(Stuck))
+"""
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    p = subprocess.Popen(
+        [sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == b'up'
+        p.send_signal(signal.SIGINT)
+        assert p.wait(timeout=30) == 0  # within the 60 s the node would sleep
+        assert b'shutdown still waiting in rclpy after 5 s; exiting' in p.stderr.read()
+    finally:
+        if p.poll() is None:
+            p.kill()

@@ -7,6 +7,7 @@ import difflib
 import math
 import os
 import sys
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
@@ -294,7 +295,29 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        # rclpy's destroy_node can wait for ever on handles a wait interrupted by the signal
+        # still holds (seen about once in five CI runs, in galil_servo and cart_sim). The nodes
+        # do their own closing first (ST to the Galil, the bag's index), so past a grace period
+        # the process ends anyway: a node that ignores Ctrl-C is worse than a skipped free().
+        guard = threading.Timer(_SHUTDOWN_GRACE_S, _exit_now, args=(status,))
+        guard.daemon = True
+        guard.start()
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            guard.cancel()
     return status
+
+
+_SHUTDOWN_GRACE_S = 5.0
+
+
+def _exit_now(status: int) -> None:
+    print(
+        f'[WARN] shutdown still waiting in rclpy after {_SHUTDOWN_GRACE_S:g} s; exiting',
+        file=sys.stderr,
+        flush=True,
+    )
+    os._exit(status)
