@@ -44,8 +44,9 @@ def _course(tmp: Path, name: str, **over: object) -> Path:
 
 
 def _long(tmp: Path) -> Path:
-    """A course that takes far longer than the tests wait: 200 m at 1.5 m/s."""
-    return _course(tmp, 'long', line={'segments': [{'straight': 200.0}]}, duration_s=150.0)
+    """A course that takes far longer than the tests wait: 600 m at 1.5 m/s, 400 s of sim time
+    (over 40 s of wall time even at 10x)."""
+    return _course(tmp, 'long', line={'segments': [{'straight': 600.0}]}, duration_s=400.0)
 
 
 @pytest.fixture(scope='module')
@@ -198,11 +199,13 @@ def test_a_run_that_hangs_is_cancelled_twice_and_reported_without_holding_the_sw
         ['fuzzy'],
         [0],
         tmp_path,
-        run_timeout_s=12.0,
+        # The short run beside it takes 7-12 s of wall time on this 2-core machine when both
+        # share it (a fresh worker, then 7 s of sim time); the long one needs minutes.
+        run_timeout_s=30.0,
         progress=False,
     )
-    assert time.monotonic() - t0 < 90.0
-    assert rows[0]['error'] == 'no result within 12 s of wall time'
+    assert time.monotonic() - t0 < 150.0
+    assert rows[0]['error'] == 'no result within 30 s of wall time'
     assert rows[1]['metrics']['success']
     err = capsys.readouterr().err
     assert 'again' in err and 'FAILED' in err
