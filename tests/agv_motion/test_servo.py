@@ -249,10 +249,10 @@ def test_reconnects_run_in_the_background_and_failures_are_counted_and_logged() 
         assert servo.counters['connect_failures'] == 1 and logs == [
             'cannot open socket://10.0.0.9:23: refused (attempt 1; next in 0.05 s)'
         ]
-        t0 = time.monotonic()
         for i in range(1, 50):
             servo.tick(i * 0.02)  # the second attempt hangs in its thread; ticks do not wait
-        assert time.monotonic() - t0 < 0.5
+        # Every tick returned while the connect still hangs: the gate was never opened.
+        assert servo._connecting is not None and servo._connecting.running()
         assert len(attempts) == 2 and not servo.connected
         gate.set()
         deadline = time.monotonic() + 10.0

@@ -116,6 +116,7 @@ class BagInfo(NamedTuple):
     end_ns: int
     count: int
     topics: list[TopicInfo]
+    custom: dict[str, str]  # metadata.yaml's custom_data
 
 
 def qualified(topic: str) -> str:
@@ -285,7 +286,9 @@ def bag_info(path: str | Path) -> BagInfo:
             count = c.msgcount + (old.count if old else 0)
             by_topic[c.topic] = TopicInfo(c.topic, c.msgtype, count, qos)
         end = reader.end_time if reader.message_count else 0
-        return BagInfo(reader.start_time, end, reader.message_count, list(by_topic.values()))
+        custom = {str(k): str(v) for k, v in (reader.storage.metadata.custom or {}).items()}
+        topics = list(by_topic.values())
+        return BagInfo(reader.start_time, end, reader.message_count, topics, custom)
     finally:
         reader.close()
 

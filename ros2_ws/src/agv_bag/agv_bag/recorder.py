@@ -6,6 +6,7 @@ this table (the topics of docs/architecture.md), so the usual topics are subscri
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 import time
@@ -164,7 +165,8 @@ def bag_path(cfg: RecorderConfig, root: Path, now_s: float | None = None) -> Pat
 class QueuedWriter:
     """A BagWriter fed through a bounded queue by its own thread, so a subscription callback only
     enqueues and the executor never waits on the disk. A full queue drops the message and counts
-    it per topic (``dropped``); topics, flushes and the close are never dropped.
+    it per topic (``dropped``); topics and the close are never dropped, a flush is skipped when the
+    queue is full (the writer is busy writing then).
 
     The thread opens the bag itself (``open_writer``; sqlite3 connections belong to the thread
     that made them) and a failure to open raises ``BagError`` here, as a direct open would.
@@ -211,7 +213,9 @@ class QueuedWriter:
         return True
 
     def flush(self) -> None:
-        self._q.put(('flush',))
+        """Ask the writer for a flush; a full queue is being written already, so none is due."""
+        with contextlib.suppress(queue.Full):
+            self._q.put_nowait(('flush',))
 
     def close(self) -> None:
         """Write what is queued, then the bag's index and metadata; safe to call twice."""

@@ -17,24 +17,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from agv_bag.bagfile import bag_info
 from agv_bag.errors import BagError
 
 __all__ = ['custom_data', 'main', 'replay_launches']
 
 
 def custom_data(bag: str | Path) -> dict[str, str]:
-    """The ``custom_data`` of a bag directory's metadata.yaml ({} when it has none)."""
-    path = Path(bag)
-    meta = path / 'metadata.yaml' if path.is_dir() else path.parent / 'metadata.yaml'
-    try:
-        doc = yaml.safe_load(meta.read_text(encoding='utf-8')) or {}
-    except (OSError, yaml.YAMLError) as err:
-        msg = f'cannot read {meta}: {err}'
-        raise BagError(msg) from None
-    info = doc.get('rosbag2_bagfile_information', {}) if isinstance(doc, dict) else {}
-    return {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
+    """The ``custom_data`` of a bag's metadata ({} when it has none)."""
+    return bag_info(bag).custom
 
 
 def replay_launches(bag: str | Path) -> list[dict[str, Any]]:

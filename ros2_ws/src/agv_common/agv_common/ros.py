@@ -231,14 +231,17 @@ def _read_params_file(path: str) -> dict[str, Any]:
     return doc
 
 
-def check_parameters(node: Node, params_files: Sequence[str] = ()) -> None:
-    """Refuse what a node would otherwise silently ignore: a params file with no section for it,
-    and a parameter it does not declare (a typo such as ``servo.kpp`` leaves the default in
-    force). ``qos_overrides.*`` are rclpy's own and pass."""
+def check_parameters(
+    node: Node, params_files: Mapping[str, Mapping[str, Any]] | None = None
+) -> None:
+    """Refuse what a node would otherwise silently ignore: a params file with no section for it
+    (``params_files``: path -> its parsed document), and a parameter it does not declare (a typo
+    such as ``servo.kpp`` leaves the default in force). ``qos_overrides.*`` are rclpy's own and
+    pass."""
     name = node.get_name()
     fqn = node.get_fully_qualified_name()
-    for path in params_files:
-        keys = {str(k) for k in _read_params_file(path)}
+    for path, doc in (params_files or {}).items():
+        keys = {str(k) for k in doc}
         if not keys & {name, fqn, fqn.lstrip('/'), '/**', '**'}:
             msg = f'params file {path} has no section for node {name!r} (it has {sorted(keys)})'
             raise ConfigError(msg)
@@ -265,10 +268,8 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
     from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
 
     argv = sys.argv if args is None else args
-    files = _params_files(argv)
     try:
-        for path in files:
-            _read_params_file(path)
+        files = {path: _read_params_file(path) for path in _params_files(argv)}
         rclpy.init(args=args)
     except ConfigError as err:
         print(f'[FATAL] {err}', file=sys.stderr)
