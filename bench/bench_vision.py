@@ -1,6 +1,8 @@
-"""Vision figures: tracker frames/s (two windows, 640x480, one core), renderer frames/s and
-milliseconds per frame (with sensor noise, on a straight and a curved line), and the
-image-to-line/pose latency through DDS in one process (p50, p99)."""
+"""Vision figures: tracker frames/s (the default three windows, 640x480, one core, with odometry
+as the node has it), the outdoor scenes of agv_sim.outdoor scored over five drives each (share of
+frames tracked, wrong poses, worst errors), renderer frames/s and milliseconds per frame (with
+sensor noise, on a straight and a curved line), and the image-to-line/pose latency through DDS in
+one process (p50, p99)."""
 
 from __future__ import annotations
 
@@ -21,11 +23,12 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from figures import Figure  # noqa: E402
 
+from agv_sim import outdoor  # noqa: E402
 from agv_sim.camera import CameraConfig, CameraRenderer, Pose3D  # noqa: E402
 from agv_sim.world import load_world  # noqa: E402
 from agv_vision.calibration import load_calibration  # noqa: E402
 from agv_vision.line_tracker_node import default_calibration_path  # noqa: E402
-from agv_vision.tracker import LineTracker, TrackerConfig  # noqa: E402
+from agv_vision.tracker import LineTracker, Motion, TrackerConfig  # noqa: E402
 
 WORLD = ROOT / 'ros2_ws' / 'src' / 'agv_sim' / 'config' / 'straight.world.yaml'
 
@@ -37,15 +40,40 @@ def _frames(renderer: CameraRenderer, n: int) -> list[np.ndarray]:
     ]
 
 
-def _tracker_fps(frames: list[np.ndarray]) -> float:
-    tracker = LineTracker(TrackerConfig(), load_calibration(default_calibration_path()), (640, 480))
-    for f in frames:
-        tracker.process(f)
-    n = 4000
-    t0 = time.perf_counter()
-    for k in range(n):
-        tracker.process(frames[k % len(frames)])
-    return n / (time.perf_counter() - t0)
+def _tracker_fps() -> float:
+    """Frames/s of the tracker core over a drive on a 5 m curve, odometry between frames (its
+    memory and prediction at work); the best of five passes, so a busy core shows less."""
+    cal = load_calibration(default_calibration_path())
+    drive = list(outdoor.frames(outdoor.CASES['curve_r5_weave'], 0))
+    tracker = LineTracker(TrackerConfig(), cal, (640, 480))
+    best = 0.0
+    for _ in range(6):  # the first pass compiles and warms up
+        tracker.reset()
+        t0 = time.perf_counter()
+        for img, f in drive:
+            tracker.process(img, Motion(*f.motion))
+        best = max(best, len(drive) / (time.perf_counter() - t0))
+    return best
+
+
+def _outdoor() -> Iterator[Figure]:
+    cal = load_calibration(default_calibration_path())
+    for name, case in outdoor.CASES.items():
+        scores = [
+            outdoor.evaluate(case, lambda: LineTracker(TrackerConfig(), cal, (640, 480)), seed)
+            for seed in range(5)
+        ]
+        frames = sum(s.frames for s in scores)
+        tracked = sum(s.tracked for s in scores)
+        yield Figure(f'vision.outdoor.{name}.tracked', tracked / frames, 'fraction')
+        yield Figure(f'vision.outdoor.{name}.wrong', sum(s.wrong for s in scores), 'poses')
+        worst_d = max(s.max_distance_err_m for s in scores)
+        yield Figure(f'vision.outdoor.{name}.max_distance_error', worst_d * 100, 'cm')
+        worst_a = max(s.max_angle_err_deg for s in scores)
+        yield Figure(f'vision.outdoor.{name}.max_angle_error', worst_a, 'deg')
+        if case.curvature_1pm:
+            worst_k = max(s.max_curvature_err for s in scores)
+            yield Figure(f'vision.outdoor.{name}.max_curvature_error', worst_k * 100, '%')
 
 
 def _render_ms(renderer: CameraRenderer, n: int = 300) -> np.ndarray:
@@ -122,7 +150,8 @@ def run() -> Iterator[Figure]:
     try:
         renderer = CameraRenderer(CameraConfig(), load_world(WORLD))
         frames = _frames(renderer, 8)
-        yield Figure('vision.tracker_fps_two_windows_640x480', _tracker_fps(frames), 'frames/s')
+        yield Figure('vision.tracker_fps_three_windows_640x480', _tracker_fps(), 'frames/s')
+        yield from _outdoor()
         ms = _render_ms(renderer)
         yield Figure('vision.renderer_fps_640x480', 1e3 / ms.mean(), 'frames/s')
         yield Figure('vision.render_640x480_noise_median', float(np.median(ms)), 'ms/frame')

@@ -247,7 +247,8 @@ class _Lockstep:
 
 
 def _fuzzy(g: Any) -> FuzzyControllerNode:
-    return g.add(FuzzyControllerNode(context=g.context, parameter_overrides=[SIM_TIME]))
+    pose_in = Parameter('line_input', value='pose')  # the bag holds line/pose
+    return g.add(FuzzyControllerNode(context=g.context, parameter_overrides=[SIM_TIME, pose_in]))
 
 
 def test_fuzzy_bag_replayed_in_lockstep_reproduces_cmd_vel_exactly(tmp_path: Path) -> None:

@@ -76,8 +76,8 @@ class _Probe:
 def _params(name: str, **kw: Any) -> list[Parameter]:
     given = params_from_yaml(f'{CONFIG}/{name}.yaml', name)
     return [*given, Parameter('use_sim_time', value=True)] + [
-        Parameter(k, value=v) for k, v in kw.items()
-    ]
+        Parameter(k, value=v) for k, v in {'line_input': 'pose', **kw}.items()
+    ]  # the probe publishes line/pose
 
 
 @pytest.mark.parametrize('name', NODES)

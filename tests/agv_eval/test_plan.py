@@ -152,3 +152,22 @@ def test_report_existing_tabulates_finished_runs_without_running_any(tmp_path: P
     text = (tmp_path / 'report.md').read_text()
     assert '| fuzzy | 1/1 |' in text and '| pid | 0/1 |' in text
     assert capsys.readouterr().out.strip().endswith('report.md')
+
+
+def test_the_course_paint_reaches_the_line_tracker(tmp_path):
+    """A dark-line course used to never move: line_tracker was only given use_sim_time."""
+    doc = yaml.safe_load(find_course('straight').read_text())
+    doc['line'].update({'style': 'dark', 'width_m': 0.1})
+    path = tmp_path / 'dark.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    plan = {n.node_name: n for n in plan_graph(load_course(path), controller('fuzzy'), seed=0)}
+    assert plan['line_tracker'].overrides == {
+        'use_sim_time': True,
+        'style': 'dark',
+        'line_width_m': 0.1,
+    }
+    bright = {
+        n.node_name: n
+        for n in plan_graph(load_course(find_course('straight')), controller('fuzzy'), seed=0)
+    }
+    assert bright['line_tracker'].overrides['style'] == 'bright'

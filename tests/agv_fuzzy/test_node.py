@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.parameter import Parameter
@@ -65,7 +66,8 @@ class _Probe:
 
 
 def _params(**kw: Any) -> list[Parameter]:
-    return [Parameter(k, value=v) for k, v in kw.items()]
+    """The probe publishes line/pose: the controller reads it (``line_input: pose``)."""
+    return [Parameter(k, value=v) for k, v in {'line_input': 'pose', **kw}.items()]
 
 
 def test_node_turns_toward_the_line_avoids_stops_and_handles_vision_loss() -> None:
@@ -128,3 +130,20 @@ def test_node_publishes_twist_stamped_and_counts_nan_in_diagnostics() -> None:
             return False
 
         assert g.spin_until(reported)
+
+
+def test_the_chord_input_is_the_line_through_the_nearest_and_farthest_window_points() -> None:
+    from geometry_msgs.msg import Point32, PolygonStamped
+
+    from agv_fuzzy.cmd_vel_node import chord_pose
+
+    poly = PolygonStamped()
+    poly.header.frame_id = 'base_link'
+    poly.polygon.points = [Point32(x=1.0, y=0.0), Point32(x=1.5, y=0.4), Point32(x=2.0, y=1.0)]
+    pose = chord_pose(poly)
+    assert pose is not None and pose.header.frame_id == 'base_link'
+    yaw = 2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)
+    assert yaw == pytest.approx(math.pi / 4)  # through (1, 0) and (2, 1): y = x - 1
+    assert (pose.pose.position.x, pose.pose.position.y) == pytest.approx((0.5, -0.5))
+    poly.polygon.points = poly.polygon.points[:1]
+    assert chord_pose(poly) is None  # one window: no line

@@ -13,11 +13,13 @@ from agv_sim.camera import CameraConfig, PinholeCamera
 from agv_vision.calibration import (
     Calibration,
     Correspondences,
+    distinct_points,
     fit,
     fit_affine,
     fit_affine_fixed_z,
     fit_homography,
     fit_projective,
+    leave_one_out,
     load_calibration,
     load_correspondences,
     save_calibration,
@@ -46,8 +48,8 @@ def test_affine_fit_recovers_a_known_mapping_from_noisy_points() -> None:
 
 def test_affine_fit_is_exact_without_noise_and_ill_scaled_columns() -> None:
     g, _uv = _affine_points(12)
-    g_mm = g * [1000.0, 1000.0, 1.0]  # badly scaled columns: the solver must stay accurate
-    uv_mm = np.column_stack([g_mm, np.ones(12)]) @ (A_TRUE / [1000.0, 1000.0, 1.0, 1.0]).T
+    g_mm = g * 1000.0  # columns badly scaled against the constant one: the solver stays accurate
+    uv_mm = np.column_stack([g_mm, np.ones(12)]) @ (A_TRUE / [1000.0, 1000.0, 1000.0, 1.0]).T
     cal = fit_affine(g_mm, uv_mm)
     assert cal.rms_px < 1e-8
 
@@ -200,3 +202,69 @@ def test_bad_calibration_files_raise_naming_the_file(tmp_path, text, match) -> N
 def test_unknown_model_name_is_refused() -> None:
     with pytest.raises(CalibrationError, match='unknown calibration model'):
         fit(CONTROL_FIELD, np.zeros((12, 2)), 'cubic')
+
+
+# --- sets that cannot determine the model (the vision issue's cases) ---------------------------
+
+
+def _camera_points(g: np.ndarray, noise_px: float = 0.0, seed: int = 3) -> np.ndarray:
+    uv, _ = PinholeCamera(CameraConfig()).project(g)
+    return uv + np.random.default_rng(seed).normal(0.0, noise_px, uv.shape)
+
+
+def test_a_duplicate_point_does_not_count() -> None:
+    g = np.vstack([CONTROL_FIELD[:7], CONTROL_FIELD[3]])  # 7 distinct + 1 repeated
+    assert distinct_points(g) == 7
+    with pytest.raises(DegenerateSetError, match=r'7 distinct control points \(8 given, 1 of'):
+        fit_projective(g, _camera_points(g))
+    g5 = np.vstack([CONTROL_FIELD[:5], CONTROL_FIELD[0]])  # the issue's: 5 distinct + 1
+    with pytest.raises(DegenerateSetError, match=r'5 distinct .* needs at least 6'):
+        fit_affine(g5, _camera_points(g5))
+
+
+def test_six_points_are_too_few_for_the_projective_model() -> None:
+    g = CONTROL_FIELD[:6]  # exactly determined: 0 px residual whatever the noise
+    with pytest.raises(DegenerateSetError, match='needs at least 8'):
+        fit_projective(g, _camera_points(g, 2.0))
+
+
+def test_heights_spread_over_millimetres_are_refused_with_the_spread_needed() -> None:
+    g = CONTROL_FIELD.copy()
+    g[:, 2] = np.linspace(0.001, 0.020, len(g))  # the issue's 1-20 mm
+    with pytest.raises(DegenerateSetError, match=r'span 19 mm in Zg over a field 2.30 m across'):
+        fit_projective(g, _camera_points(g))
+    with pytest.raises(DegenerateSetError, match='at least 69 mm'):
+        fit_affine(g, _camera_points(g))
+
+
+def test_a_one_height_model_refuses_another_height() -> None:
+    g = CONTROL_FIELD.copy()
+    g[:, 2] = 0.0
+    for cal in (fit_homography(g, _camera_points(g)), fit_affine_fixed_z(g, _camera_points(g))):
+        uv = _camera_points(np.array([[2.0, 0.1, 0.0]]))
+        assert np.isfinite(cal.to_ground(uv, 0.0)).all()
+        with pytest.raises(
+            CalibrationError, match=r'fitted at Zg = 0 m and cannot map at Zg = 0\.1'
+        ):
+            cal.to_ground(uv, 0.1)
+        with pytest.raises(CalibrationError, match='cannot map'):
+            cal.plane_matrix(0.1)
+
+
+def test_leave_one_out_reports_the_error_a_new_point_gets() -> None:
+    exact = leave_one_out(CONTROL_FIELD, _camera_points(CONTROL_FIELD), 'projective')
+    assert exact.shape == (12,) and exact.max() < 1e-6
+    noisy = leave_one_out(CONTROL_FIELD, _camera_points(CONTROL_FIELD, 2.0), 'projective')
+    assert 0.005 < float(np.median(noisy)) < float(noisy.max())  # [m]: centimetres at 2 px
+    affine = leave_one_out(CONTROL_FIELD, _camera_points(CONTROL_FIELD), 'affine')
+    assert affine.max() > 0.2  # the paper's model misses the perspective by decimetres
+
+
+def test_an_ill_conditioned_design_is_refused() -> None:
+    from agv_vision.calibration import _check_design
+
+    _check_design(np.array([3.0, 2.0, 1.0, 1e-12]), 3, 'DLT')  # rank 3 of 4 wanted: fine
+    with pytest.raises(DegenerateSetError, match=r'ill-conditioned \(condition number 3e\+09'):
+        _check_design(np.array([3.0, 2.0, 1e-9, 0.0]), 3, 'DLT')
+    with pytest.raises(DegenerateSetError, match='rank 2 < 3'):
+        _check_design(np.array([3.0, 2.0]), 3, 'DLT')

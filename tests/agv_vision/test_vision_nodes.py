@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PolygonStamped, PoseStamped
+from geometry_msgs.msg import PolygonStamped, PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph import ros_graph
@@ -62,6 +63,12 @@ def test_sim_camera_into_line_tracker_gives_the_ground_truth_line() -> None:
         images: dict[tuple[int, int], Image] = {}
         probe.create_subscription(PoseStamped, 'line/pose', poses.append, 10)
         probe.create_subscription(PolygonStamped, 'line/points', points.append, 10)
+        covs: list[PoseWithCovarianceStamped] = []
+        paths: list[PathMsg] = []
+        probe.create_subscription(
+            PoseWithCovarianceStamped, 'line/pose_with_covariance', covs.append, 10
+        )
+        probe.create_subscription(PathMsg, 'line/path', paths.append, 10)
         probe.create_subscription(
             Image,
             'camera/image_raw',
@@ -96,7 +103,19 @@ def test_sim_camera_into_line_tracker_gives_the_ground_truth_line() -> None:
             d = p.pose.position.y / math.cos(a)  # position is the foot of the perpendicular
             assert d == pytest.approx(d_true, abs=0.03)
             assert a == pytest.approx(a_true, abs=math.radians(2.0))
-        assert len(points[-1].polygon.points) == 2
+        assert len(points[-1].polygon.points) == 3  # one ground point per window
+        assert covs and paths
+        c, pose = covs[-1].pose.covariance, covs[-1].pose.pose
+        assert any(p.header == covs[-1].header and p.pose == pose for p in poses)
+        # No odometry here, so each frame stands alone: centimetres and a degree or two.
+        assert 0.0 < c[0] < 1e-3 and 0.0 < c[35] < 1e-2
+        assert c[14] == c[21] == c[28] == 1e6  # z, roll, pitch: not measured
+        path = paths[-1]
+        assert path.header.frame_id == 'base_link' and len(path.poses) >= 9  # every 0.25 m
+        first = path.poses[0].pose.position
+        assert (first.x, first.y) == pytest.approx((pose.position.x, pose.position.y))
+        far = path.poses[-1].pose.position
+        assert far.x > 2.0  # the fitted line reaches the far window
         assert all(m.encoding == 'bgr8' for m in images.values())
 
 

@@ -54,13 +54,23 @@ def test_calibrate_fits_and_prints_residuals(tmp_path, capsys) -> None:
     cam = PinholeCamera(CameraConfig())
     uv, _ = cam.project(CONTROL_FIELD)
     save_correspondences(Correspondences(CONTROL_FIELD, uv), tmp_path / 'c.yaml')
-    for model in ('projective', 'affine'):
-        out_path = tmp_path / f'{model}.yaml'
-        assert calibrate.main([str(tmp_path / 'c.yaml'), str(out_path), '--model', model]) == 0
-        out = capsys.readouterr().out
-        assert out.count(' px\n') == 12
-        assert f'{model}: 12 points' in out
-        assert load_calibration(out_path).model == model
+    out_path = tmp_path / 'projective.yaml'
+    assert calibrate.main([str(tmp_path / 'c.yaml'), str(out_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.count(' cm\n') == 12  # each point: residual and leave-one-out ground error
+    assert 'projective: 12 points' in out
+    assert 'leave-one-out ground error median 0.00 cm, max 0.00 cm' in out
+    assert load_calibration(out_path).model == 'projective'
+    # The paper's affine model misses a pinhole camera's perspective by decimetres: refused with
+    # the numbers, and written only when the user accepts that error.
+    out_path = tmp_path / 'affine.yaml'
+    args = [str(tmp_path / 'c.yaml'), str(out_path), '--model', 'affine']
+    assert calibrate.main(args) == 2
+    err = capsys.readouterr().err
+    assert 'leave-one-out ground error' in err and 'Nothing written' in err
+    assert not out_path.exists()
+    assert calibrate.main([*args, '--max-loo-error', '2.0']) == 0
+    assert load_calibration(out_path).model == 'affine'
 
 
 def test_calibrate_explains_a_degenerate_set(tmp_path, capsys) -> None:

@@ -135,10 +135,14 @@ def test_a_line_out_of_view_is_loss(renderer: CameraRenderer) -> None:
 def test_glare_filling_a_window_is_refused(straight: World) -> None:
     tracker = LineTracker(TrackerConfig(), load_calibration(default_calibration_path()), SIZE)
     img = CameraRenderer(CameraConfig(), straight).render(Pose3D.planar(5.0, 0.0, 0.0))
-    img[360:400, :] = 250  # a saturated band across the near window
+    img[380:420, :] = 250  # a saturated band across the near window
     res = _track(tracker, img)
     assert res.windows[0].centroid_px is None
-    assert res.line is None
+    assert res.line is not None  # the other two windows still see the line, and say it right
+    assert res.line.distance_m == pytest.approx(0.0, abs=0.01)
+    assert res.line.angle_rad == pytest.approx(0.0, abs=math.radians(1.0))
+    img[180:420, :] = 250  # now all three: no pose
+    assert _track(tracker, img).line is None
 
 
 def test_tracker_refuses_frames_of_the_wrong_size() -> None:
@@ -173,7 +177,7 @@ def test_decode_image_refuses_bad_messages(args: tuple, match: str) -> None:
 
 def test_bad_window_layouts_are_refused() -> None:
     cal = load_calibration(default_calibration_path())
-    with pytest.raises(ValueError, match='two windows'):
+    with pytest.raises(ValueError, match='two windows or more'):
         LineTracker(TrackerConfig(window_rows_px=[300]), cal, SIZE)
     with pytest.raises(ValueError, match='outside the image rows'):
         LineTracker(TrackerConfig(window_rows_px=[300, 600]), cal, SIZE)
@@ -182,9 +186,17 @@ def test_bad_window_layouts_are_refused() -> None:
 def test_a_line_half_out_of_its_window_is_remeasured_whole(
     straight: World, renderer: CameraRenderer
 ) -> None:
-    tracker = LineTracker(TrackerConfig(), load_calibration(default_calibration_path()), SIZE)
-    tracker.process(renderer.render(Pose3D.planar(5.0, 0.0, 0.0)))
+    cal = load_calibration(default_calibration_path())
     x, y, yaw = 5.0, -0.28, 0.0  # one frame later the line sits on the windows' left edges
+    # A jump that far (8 m/s sideways at 30 frames/s) is beyond the gate: refused, not followed.
+    tracker = LineTracker(TrackerConfig(), cal, SIZE)
+    tracker.process(renderer.render(Pose3D.planar(5.0, 0.0, 0.0)))
+    res = tracker.process(renderer.render(Pose3D.planar(x, y, yaw)))
+    assert res.line is None
+    assert tracker.process(renderer.render(Pose3D.planar(x, y, yaw))).line is not None  # search
+    # With a gate that admits it, the clipped blob is measured again in a window centred on it.
+    tracker = LineTracker(TrackerConfig(gate_m=0.5, gate_angle_deg=30.0), cal, SIZE)
+    tracker.process(renderer.render(Pose3D.planar(5.0, 0.0, 0.0)))
     res = tracker.process(renderer.render(Pose3D.planar(x, y, yaw)))
     assert res.line is not None
     assert res.line.distance_m == pytest.approx(_truth(straight, x, y, yaw)[0], abs=0.01)
@@ -226,4 +238,4 @@ def test_glare_sweeping_the_image_gives_loss_or_a_right_answer_never_a_wrong_one
         if res.line is not None:
             assert res.line.distance_m == pytest.approx(d_true, abs=0.03)
             assert res.line.angle_rad == pytest.approx(a_true, abs=math.radians(2.0))
-    assert 0 < sum(outcomes) < len(outcomes)  # some frames lost to glare, some tracked
+    assert sum(outcomes) >= len(outcomes) - 2  # the windows the glare leaves still give the line

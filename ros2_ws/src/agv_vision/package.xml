@@ -12,11 +12,13 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- numba (the window row kernel, agv_vision/runs.py): pip, as for agv_fuzzy and agv_sim -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -122,7 +122,14 @@ def plan_graph(
             {**st, 'port_url': f'socket://127.0.0.1:{sonar_port}'},
         ),
         NodeLaunch(
-            'agv_vision', 'line_tracker', 'agv_vision.line_tracker_node:LineTrackerNode', st
+            'agv_vision',
+            'line_tracker',
+            'agv_vision.line_tracker_node:LineTrackerNode',
+            {  # the course's paint: its polarity and width
+                **st,
+                'style': 'bright' if course.world.line.bright else 'dark',
+                'line_width_m': course.world.line.width_m,
+            },
         ),
         NodeLaunch(
             spec.package,

@@ -1,24 +1,31 @@
-"""The ROS shell every line-following controller shares: line/pose, sonar/<name> and a timer in,
+"""The ROS shell every line-following controller shares: the line, sonar/<name> and a timer in,
 cmd_vel out, with one set of topics, QoS, ``use_stamped``, stamps and diagnostics. The fuzzy
 controller and the baselines (agv_baselines) differ only in the core they put in it, so any of
 them replaces another in the graph without any other change.
+
+The line comes as ``line_input`` says: ``chord`` (default) takes ``line/points`` and hands the core
+the line through the nearest and farthest window points, as the paper's ISCAN measured it (on a
+curve or before a corner that line leans into the turn: the controllers were designed on it);
+``pose`` takes ``line/pose``, the tracker's fitted line at base_link.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PolygonStamped, PoseStamped, Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
+from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config
 from agv_common.transforms import yaw_of
 
-__all__ = ['CmdVelNode']
+__all__ = ['CmdVelNode', 'chord_pose']
 
 
 class CmdVelNode(Node):
@@ -38,7 +45,13 @@ class CmdVelNode(Node):
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
         msg_type = TwistStamped if self.cfg.use_stamped else Twist
         self._pub = self.create_publisher(msg_type, 'cmd_vel', 10)
-        self.create_subscription(PoseStamped, 'line/pose', self._on_pose, 10)
+        if self.cfg.line_input == 'chord':
+            self.create_subscription(PolygonStamped, 'line/points', self._on_points, 10)
+        elif self.cfg.line_input == 'pose':
+            self.create_subscription(PoseStamped, 'line/pose', self._on_pose, 10)
+        else:
+            msg = f"parameter 'line_input': 'chord' or 'pose', got {self.cfg.line_input!r}"
+            raise ConfigError(msg)
         for sonar in self.cfg.sonar_names:
             self.create_subscription(
                 Range,
@@ -62,6 +75,12 @@ class CmdVelNode(Node):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         self.core.on_pose(*self.pose_args(msg))
+
+    def _on_points(self, msg: PolygonStamped) -> None:
+        pose = chord_pose(msg)
+        if pose is None:
+            return
+        self.core.on_pose(*self.pose_args(pose))
 
     def _on_range(self, name: str, msg: Range) -> None:
         self.core.on_range(name, msg.range, self._stamp_s(msg.header))
@@ -115,3 +134,24 @@ class CmdVelNode(Node):
             values['yaw_rate_rps'] = round(self.last.yaw_rate_rps, 3)
         values.update(self.extra_values())
         return [(self.diagnostics_name, level, message, values)]
+
+
+def chord_pose(msg: PolygonStamped) -> PoseStamped | None:
+    """The line through the first and last point of ``msg`` as a line/pose: position the foot of
+    the perpendicular from base_link, yaw its direction (None for fewer than two distinct
+    points; a NaN reaches the core, which counts and drops it)."""
+    pts = msg.polygon.points
+    if len(pts) < 2:
+        return None
+    x0, y0, x1, y1 = pts[0].x, pts[0].y, pts[-1].x, pts[-1].y
+    length = math.hypot(x1 - x0, y1 - y0)
+    if not length > 1e-6:
+        return None
+    dx, dy = (x1 - x0) / length, (y1 - y0) / length
+    dist = -x0 * dy + y0 * dx  # near . n, n = (-dy, dx)
+    out = PoseStamped()
+    out.header = msg.header
+    out.pose.position.x, out.pose.position.y = -dist * dy, dist * dx
+    angle = math.atan2(dy, dx)
+    out.pose.orientation.z, out.pose.orientation.w = math.sin(angle / 2), math.cos(angle / 2)
+    return out

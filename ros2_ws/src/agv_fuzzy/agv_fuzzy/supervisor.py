@@ -35,6 +35,12 @@ class FollowerConfig:
 
     rate_hz: float = param(20.0, 'control loop rate on the node clock [Hz]', 1.0, 200.0)
     use_stamped: bool = param(False, 'publish geometry_msgs/TwistStamped instead of Twist')
+    line_input: str = param(
+        'chord',
+        "'chord': distance and angle of the line through the nearest and farthest window points "
+        "(line/points; the paper's ISCAN output, with its look-ahead); 'pose': line/pose, the "
+        'fitted line at base_link',
+    )
     max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0)
     track_m: float = param(
         0.9, 'wheel separation; caps speed so no wheel exceeds top [m]', 0.1, 3.0

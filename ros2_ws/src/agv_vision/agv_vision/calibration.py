@@ -42,11 +42,13 @@ __all__ = [
     'MODELS',
     'Calibration',
     'Correspondences',
+    'distinct_points',
     'fit',
     'fit_affine',
     'fit_affine_fixed_z',
     'fit_homography',
     'fit_projective',
+    'leave_one_out',
     'load_calibration',
     'load_correspondences',
     'save_calibration',
@@ -56,8 +58,14 @@ __all__ = [
 Array = NDArray[np.float64]
 
 MODELS = ('affine', 'affine_fixed_z', 'homography', 'projective')
-MIN_POINTS = 6
+# Distinct control points each model needs: its minimal set (projective 6, affine and homography
+# 4, affine at one Zg 3) plus two, so a fit has residuals and leave-one-out fits are determined.
+MIN_POINTS = {'projective': 8, 'affine': 6, 'homography': 6, 'affine_fixed_z': 5}
 MAX_COND = 1e8  # condition number beyond which Q (eq. 19) or H is refused as near-singular
+MAX_DESIGN_COND = 1e7  # of the (normalised, column-scaled) design matrix of a fit
+MIN_HEIGHT_SPREAD = 0.03  # 3-D models: Zg range at least this share of the field's depth
+SAME_POINT_M = 1e-4  # ground points closer than this are one point
+SAME_PLANE_M = 1e-3  # a fixed-Zg model maps only at its own plane, to this tolerance
 _REL_TOL = 1e-6  # singular values below this fraction of the largest count as zero
 
 
@@ -105,9 +113,7 @@ class Calibration:
         Raises CalibrationError for a near-singular Q or H.
         """
         uv = _points(image, 2, 'image')
-        if not math.isfinite(z_m):
-            msg = f'ground height must be finite, got {z_m!r}'
-            raise CalibrationError(msg)
+        self.check_height(z_m)
         m = self.matrix
         if self.model.startswith('affine'):
             q = m[:, :2]
@@ -121,6 +127,33 @@ class Calibration:
             xy = x[:, :2] / x[:, 2:3]
         xy[~(x[:, 2] > 1e-12)] = np.nan  # behind the camera or at the horizon
         return xy
+
+    def check_height(self, z_m: float) -> None:
+        """Refuse a ground height this model cannot map at: a fixed-Zg model knows one plane."""
+        if not math.isfinite(z_m):
+            msg = f'ground height must be finite, got {z_m!r}'
+            raise CalibrationError(msg)
+        if self.fixed_z_m is not None and abs(z_m - self.fixed_z_m) > SAME_PLANE_M:
+            msg = (
+                f'the {self.model} model was fitted at Zg = {self.fixed_z_m:.4g} m and cannot map '
+                f'at Zg = {z_m:.4g} m; fit a 3-D model (projective or affine) from points at '
+                'several heights, or set the ground height to its plane'
+            )
+            raise CalibrationError(msg)
+
+    def plane_matrix(self, z_m: float) -> Array:
+        """H (3, 3) with (u, v, 1) ~ H (Xg, Yg, 1) on the plane Z = z_m, for every model (an
+        affine one at a fixed Zg is a homography with last row (0, 0, 1)); the tracker maps its
+        few points a frame with it directly."""
+        self.check_height(z_m)
+        if not self.model.startswith('affine'):
+            return self.plane_homography(z_m)
+        m = self.matrix
+        _check_cond(m[:, :2], 'Q = [[A11, A12], [A21, A22]] (eq. 19)')
+        h = np.eye(3)
+        h[:2, :2] = m[:, :2]
+        h[:2, 2] = m[:, 3] + m[:, 2] * z_m
+        return h
 
     def plane_homography(self, z_m: float) -> Array:
         """H with (u, v, 1) ~ H (Xg, Yg, 1) on Z = z_m, for the projective models."""
@@ -154,7 +187,7 @@ def fit(ground: ArrayLike, image: ArrayLike, model: str = 'projective') -> Calib
 
 def fit_affine(ground: ArrayLike, image: ArrayLike) -> Calibration:
     """The paper's model, eq. 15-18: A1k, A2k by least squares over a 3-D control field."""
-    g, uv = _pair(ground, image)
+    g, uv = _pair(ground, image, 'affine')
     _require_3d(g, 'affine_fixed_z')
     c = np.column_stack([g, np.ones(len(g))])
     a = _lstsq(c, uv)
@@ -163,7 +196,7 @@ def fit_affine(ground: ArrayLike, image: ArrayLike) -> Calibration:
 
 def fit_affine_fixed_z(ground: ArrayLike, image: ArrayLike) -> Calibration:
     """The paper's model for a flat control field: xPI = A11 Xg + A12 Yg + A14' at one Zg."""
-    g, uv = _pair(ground, image)
+    g, uv = _pair(ground, image, 'affine_fixed_z')
     z0 = _require_plane(g, 'affine')
     c = np.column_stack([g[:, :2], np.ones(len(g))])
     a3 = _lstsq(c, uv).T  # (2, 3)
@@ -173,7 +206,7 @@ def fit_affine_fixed_z(ground: ArrayLike, image: ArrayLike) -> Calibration:
 
 def fit_projective(ground: ArrayLike, image: ArrayLike) -> Calibration:
     """Camera matrix P by the normalised DLT, refined on the reprojection error."""
-    g, uv = _pair(ground, image)
+    g, uv = _pair(ground, image, 'projective')
     _require_3d(g, 'homography')
     tg, gn = _normalise(g)
     ti, un = _normalise(uv)
@@ -181,7 +214,9 @@ def fit_projective(ground: ArrayLike, image: ArrayLike) -> Calibration:
     for (x, y, z), (u, v) in zip(gn, un, strict=True):
         rows.append([x, y, z, 1, 0, 0, 0, 0, -u * x, -u * y, -u * z, -u])
         rows.append([0, 0, 0, 0, x, y, z, 1, -v * x, -v * y, -v * z, -v])
-    pn = np.linalg.svd(np.asarray(rows))[2][-1].reshape(3, 4)
+    _, sv, vt = np.linalg.svd(np.asarray(rows))
+    _check_design(sv, 11, 'projective (DLT)')
+    pn = vt[-1].reshape(3, 4)
     p = np.linalg.solve(ti, pn @ tg)
     p = _refine(p, g, uv)
     return _finish('projective', _orient(p, g), g, uv, None)
@@ -189,7 +224,7 @@ def fit_projective(ground: ArrayLike, image: ArrayLike) -> Calibration:
 
 def fit_homography(ground: ArrayLike, image: ArrayLike) -> Calibration:
     """Plane-to-image homography for a control field at one Zg (cv2, least squares)."""
-    g, uv = _pair(ground, image)
+    g, uv = _pair(ground, image, 'homography')
     z0 = _require_plane(g, 'projective')
     h, _ = cv2.findHomography(g[:, :2], uv, 0)
     if h is None or not np.isfinite(h).all():
@@ -219,19 +254,48 @@ def _lstsq(c: Array, rhs: Array) -> Array:
             f'{c.shape[1]}); spread them over the field of view'
         )
         raise DegenerateSetError(msg)
+    _check_design(sv, c.shape[1], 'least-squares')
     return sol / scale[:, None]
 
 
-def _pair(ground: ArrayLike, image: ArrayLike) -> tuple[Array, Array]:
+def _check_design(sv: Array, rank: int, what: str) -> None:
+    """Refuse a design matrix whose singular values leave the fit ill-determined."""
+    if len(sv) < rank:
+        msg = f'the {what} design matrix has rank {len(sv)} < {rank}; add control points'
+        raise DegenerateSetError(msg)
+    cond = float(sv[0] / sv[rank - 1]) if sv[rank - 1] > 0 else math.inf
+    if cond > MAX_DESIGN_COND:
+        msg = (
+            f'the {what} design matrix is ill-conditioned (condition number {cond:.3g} > '
+            f'{MAX_DESIGN_COND:.0e}): the control points nearly fail to determine the model; '
+            'spread them over the field of view and in height'
+        )
+        raise DegenerateSetError(msg)
+
+
+def _pair(ground: ArrayLike, image: ArrayLike, model: str) -> tuple[Array, Array]:
     g = _points(ground, 3, 'ground')
     uv = _points(image, 2, 'image')
     if len(g) != len(uv):
         msg = f'{len(g)} ground points but {len(uv)} image points'
         raise CalibrationError(msg)
-    if len(g) < MIN_POINTS:
-        msg = f'need at least {MIN_POINTS} correspondences (the paper uses 12), got {len(g)}'
+    distinct = distinct_points(g)
+    need = MIN_POINTS[model]
+    if distinct < need:
+        dup = len(g) - distinct
+        given = f'{len(g)} given, {dup} of them repeated' if dup else f'{len(g)} given'
+        msg = (
+            f'{distinct} distinct control points ({given}); the {model} model needs at least '
+            f'{need} (the paper uses 12)'
+        )
         raise DegenerateSetError(msg)
     return g, uv
+
+
+def distinct_points(ground: ArrayLike) -> int:
+    """How many ground points differ by more than SAME_POINT_M."""
+    g = _points(ground, 3, 'ground')
+    return len(np.unique(np.round(g / SAME_POINT_M).astype(np.int64), axis=0))
 
 
 def _points(a: ArrayLike, dim: int, what: str) -> Array:
@@ -269,6 +333,15 @@ def _require_3d(g: Array, plane_model: str) -> None:
             'or raise some points'
         )
         raise DegenerateSetError(msg)
+    depth = float(max(np.ptp(g[:, 0]), np.ptp(g[:, 1])))  # the field's extent on the ground
+    if np.ptp(z) < MIN_HEIGHT_SPREAD * depth:
+        msg = (
+            f'the control points span {np.ptp(z) * 1000:.0f} mm in Zg over a field '
+            f'{depth:.2f} m across: too little height to determine Zg (and the camera centre); '
+            f'spread them over at least {MIN_HEIGHT_SPREAD * depth * 1000:.0f} mm '
+            f'({MIN_HEIGHT_SPREAD:.0%} of the depth), or use {plane_model!r}'
+        )
+        raise DegenerateSetError(msg)
     s = _spread(g[:, :2])
     if s[-1] < 1e-3:
         msg = 'the control points are collinear in Xg-Yg; spread them across the field of view'
@@ -294,6 +367,25 @@ def _require_plane(g: Array, general_model: str) -> float:
         msg = 'the control points are collinear in Xg-Yg; spread them across the field of view'
         raise DegenerateSetError(msg)
     return float(z.mean())
+
+
+def leave_one_out(ground: ArrayLike, image: ArrayLike, model: str = 'projective') -> Array:
+    """Ground error [m] of each control point mapped by a fit of all the others (at its Zg):
+    what the calibration does with a point it has not seen. NaN where the reduced set is refused.
+    """
+    g, uv = _pair(ground, image, model)
+    out = np.full(len(g), np.nan)
+    for k in range(len(g)):
+        rest = np.arange(len(g)) != k
+        try:
+            cal = fit(g[rest], uv[rest], model)
+            xy = cal.to_ground(
+                uv[k : k + 1], float(g[k, 2]) if cal.fixed_z_m is None else cal.fixed_z_m
+            )
+        except CalibrationError:
+            continue
+        out[k] = float(np.hypot(*(xy[0] - g[k, :2])))
+    return out
 
 
 def _normalise(p: Array) -> tuple[Array, Array]:

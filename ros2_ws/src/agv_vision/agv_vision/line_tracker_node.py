@@ -1,36 +1,56 @@
-"""``line_tracker``: camera/image_raw -> line/pose, line/points (and line/debug_image).
+"""``line_tracker``: camera/image_raw (+ odom) -> line/pose, line/pose_with_covariance,
+line/path, line/points (and line/debug_image).
 
 Thin shell over ``agv_vision.tracker``: parameters are the fields of ``TrackerConfig``, the
-calibration file is read once at start-up (a missing, malformed or NaN-bearing one stops the node
-with exit status 2), and every frame that cannot be used is dropped and counted in diagnostics.
-``line/pose`` carries the image's stamp, so consumers can measure its age; on loss nothing is
-published and diagnostics say so.
+calibration file is read once at start-up (a missing, malformed or NaN-bearing one, or one fitted
+at another Zg, stops the node with exit status 2), and every frame that cannot be used is dropped
+and counted in diagnostics. ``odom`` gives the cart's motion between frames, which moves the
+tracker's memory of the line and its prediction; without it each frame stands alone. Every output
+carries the image's stamp, so consumers can measure its age; on loss nothing is published and
+diagnostics say so.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
-from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped
+from geometry_msgs.msg import (
+    Point32,
+    PolygonStamped,
+    PoseStamped,
+    PoseWithCovarianceStamped,
+)
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.transforms import wrap_angle, yaw_of
 from agv_vision.calibration import load_calibration
 from agv_vision.errors import CalibrationError, ImageError
-from agv_vision.tracker import LineTracker, TrackerConfig, TrackResult, decode_image
+from agv_vision.tracker import (
+    LineTracker,
+    Motion,
+    TrackerConfig,
+    TrackResult,
+    decode_image,
+)
 
 __all__ = ['LineTrackerNode', 'default_calibration_path', 'main']
 
 DEFAULT_CALIBRATION = 'sim_camera.calibration.yaml'
+UNKNOWN_VARIANCE = 1e6  # z, roll and pitch of line/pose_with_covariance: not measured [m^2, rad^2]
+ODOM_REACH_S = 0.2  # odometry older than this at an image's stamp: the motion is unknown [s]
+PATH_STEP_M = 0.25  # line/path: a pose every this much arclength [m]
 
 
 def default_calibration_path() -> Path:
@@ -58,6 +78,10 @@ class LineTrackerNode(Node):
         if self.cfg.style not in ('bright', 'dark'):
             msg = f"parameter 'style': 'bright' or 'dark', got {self.cfg.style!r}"
             raise ConfigError(msg)
+        try:
+            self.calibration.check_height(self.cfg.ground_z_m)
+        except CalibrationError as err:
+            raise ConfigError(f'{path}: {err}') from None
         self.tracker: LineTracker | None = None
         if self.calibration.image_size is not None:  # a bad window layout stops us at start-up
             try:
@@ -67,8 +91,19 @@ class LineTrackerNode(Node):
         self.counts: Counter[str] = Counter()
         self.last_drop = ''
         self.lost_run = 0
+        self.last_sigma_d = math.nan
+        self.last_curvature = math.nan
+        # Recent odometry (stamp s, x, y, yaw, v, w): the cart's pose at each image's stamp, so
+        # the motion between frames does not depend on which odom message arrived first.
+        self.odom: deque[tuple[float, ...]] = deque(maxlen=64)
+        self.odom_at_frame: tuple[float, float, float] | None = None
         self.pose_pub = self.create_publisher(PoseStamped, 'line/pose', 10)
+        self.cov_pub = self.create_publisher(
+            PoseWithCovarianceStamped, 'line/pose_with_covariance', 10
+        )
+        self.path_pub = self.create_publisher(PathMsg, 'line/path', 10)
         self.points_pub = self.create_publisher(PolygonStamped, 'line/points', 10)
+        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.debug_pub = (
             self.create_publisher(Image, 'line/debug_image', qos_profile_sensor_data)
             if self.cfg.publish_debug_image
@@ -93,21 +128,56 @@ class LineTrackerNode(Node):
             raise ImageError(str(err)) from None
         return self.tracker
 
+    def _on_odom(self, msg: Odometry) -> None:
+        p, t = msg.pose.pose, msg.twist.twist
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        row = (stamp, p.position.x, p.position.y, yaw_of(p.orientation), t.linear.x, t.angular.z)
+        if all(math.isfinite(v) for v in row):
+            self.odom.append(row)
+        else:
+            self.counts['odom_rejected'] += 1
+
+    def _odom_at(self, stamp_s: float) -> tuple[float, float, float] | None:
+        """The cart's odom pose at ``stamp_s``: the last odometry at or before it, carried on
+        with its twist (at most ODOM_REACH_S)."""
+        for t, x, y, yaw, v, w in reversed(self.odom):
+            if t <= stamp_s:
+                dt = stamp_s - t
+                if dt > ODOM_REACH_S:
+                    return None
+                mid = yaw + 0.5 * w * dt
+                return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), yaw + w * dt
+        return None
+
+    def _motion(self, stamp_s: float) -> Motion | None:
+        """The cart's motion since the last frame, in that frame's base_link (None: unknown)."""
+        now, then = self._odom_at(stamp_s), self.odom_at_frame
+        self.odom_at_frame = now
+        if now is None or then is None:
+            return None
+        c, s = math.cos(then[2]), math.sin(then[2])
+        dx, dy = now[0] - then[0], now[1] - then[1]
+        return Motion(c * dx + s * dy, -s * dx + c * dy, wrap_angle(now[2] - then[2]))
+
     def _on_image(self, msg: Image) -> None:
         self.counts['frames'] += 1
+        motion = self._motion(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         try:
             gray = decode_image(msg.encoding, msg.width, msg.height, msg.step, msg.data)
-            result = self._tracker_for(msg.width, msg.height).process(gray)
+            result = self._tracker_for(msg.width, msg.height).process(gray, motion)
         except (ImageError, CalibrationError) as err:
             self.counts['dropped'] += 1
             self.last_drop = str(err)
             self.get_logger().warn(f'frame dropped: {err}', throttle_duration_sec=5.0)
             return
+        for win in result.windows:
+            if win.status != 'found':
+                self.counts[f'windows_{win.status}'] += 1
         if result.line is None:
             self.counts['lost'] += 1
             self.lost_run += 1
         else:
-            self.counts['tracked'] += 1
+            self.counts['bridged' if result.line.bridged else 'tracked'] += 1
             self.lost_run = 0
             self._publish(msg, result)
         if self.debug_pub is not None:
@@ -117,28 +187,50 @@ class LineTrackerNode(Node):
         line = result.line
         if line is None:
             return
+        z = float(self.cfg.ground_z_m)
         pose = PoseStamped()
         pose.header.stamp = image.header.stamp
         pose.header.frame_id = 'base_link'
         pose.pose.position.x, pose.pose.position.y = line.foot_m
-        pose.pose.position.z = self.cfg.ground_z_m
+        pose.pose.position.z = z
         pose.pose.orientation.z = math.sin(line.angle_rad / 2.0)
         pose.pose.orientation.w = math.cos(line.angle_rad / 2.0)
         self.pose_pub.publish(pose)
-        poly = PolygonStamped()
+        self.cov_pub.publish(_with_covariance(pose, line.angle_rad, line.covariance))
+        self.last_sigma_d = math.sqrt(max(line.covariance[0], 0.0))
+        self.last_curvature = line.curvature_1pm
+        far = max((math.hypot(*p) for p in line.points_m), default=3.0)
+        s = np.arange(0.0, far + PATH_STEP_M, PATH_STEP_M)
+        xy = line.sample(s)
+        path = PathMsg()
+        path.header = pose.header
+        for k, (x, y) in enumerate(xy):
+            step = PoseStamped()
+            step.header = pose.header
+            step.pose.position.x, step.pose.position.y, step.pose.position.z = float(x), float(y), z
+            heading = line.angle_rad + line.curvature_1pm * float(s[k])
+            step.pose.orientation.z = math.sin(heading / 2.0)
+            step.pose.orientation.w = math.cos(heading / 2.0)
+            path.poses.append(step)
+        self.path_pub.publish(path)
+        poly = PolygonStamped()  # every window that saw the line, near first (the ISCAN's points)
         poly.header = pose.header
-        z = float(self.cfg.ground_z_m)
         poly.polygon.points = [
-            Point32(x=line.near_m[0], y=line.near_m[1], z=z),
-            Point32(x=line.far_m[0], y=line.far_m[1], z=z),
+            Point32(x=w.ground_m[0], y=w.ground_m[1], z=z)
+            for w in result.windows
+            if w.ground_m is not None and w.status in ('found', 'dropped')
         ]
         self.points_pub.publish(poly)
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
-        values: dict[str, Any] = {
-            k: self.counts[k] for k in ('frames', 'tracked', 'lost', 'dropped')
-        }
+        keys = ('frames', 'tracked', 'bridged', 'lost', 'dropped', 'odom_rejected')
+        values: dict[str, Any] = {k: self.counts[k] for k in keys}
+        for status in ('none', 'ambiguous', 'gated', 'dropped'):
+            values[f'windows_{status}'] = self.counts[f'windows_{status}']
         values['consecutive_lost'] = self.lost_run
+        values['distance_sigma_m'] = self.last_sigma_d
+        values['curvature_1pm'] = self.last_curvature
+        values['odometry'] = bool(self.odom)
         values['last_drop_reason'] = self.last_drop
         if self.counts['frames'] == 0:
             return [('line', DiagnosticsPublisher.STALE, 'no images yet', values)]
@@ -149,11 +241,41 @@ class LineTrackerNode(Node):
         return [('line', DiagnosticsPublisher.OK, 'tracking', values)]
 
 
+def _with_covariance(
+    pose: PoseStamped, angle: float, cov: tuple[float, ...]
+) -> PoseWithCovarianceStamped:
+    """The pose with the covariance of (x, y, yaw): the distance's variance along the line's
+    normal, its covariance with the angle, the angle's variance; z, roll, pitch unknown."""
+    out = PoseWithCovarianceStamped()
+    out.header = pose.header
+    out.pose.pose = pose.pose
+    n = (-math.sin(angle), math.cos(angle))
+    var_d, cov_da, var_a = cov[0], cov[1], cov[4]
+    c = [0.0] * 36
+    for i in range(2):
+        for j in range(2):
+            c[6 * i + j] = var_d * n[i] * n[j]
+        c[6 * i + 5] = c[6 * 5 + i] = cov_da * n[i]
+    c[6 * 2 + 2] = c[6 * 3 + 3] = c[6 * 4 + 4] = UNKNOWN_VARIANCE
+    c[35] = var_a
+    out.pose.covariance = c
+    return out
+
+
+_STATUS_COLOUR = {
+    'found': (0, 200, 0),
+    'none': (0, 0, 255),
+    'ambiguous': (0, 128, 255),
+    'gated': (255, 0, 255),
+    'dropped': (255, 128, 0),
+}
+
+
 def _debug_image(src: Image, gray: np.ndarray, result: TrackResult) -> Image:
     img = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
     for win in result.windows:
         x0, y0, x1, y1 = win.box
-        colour = (0, 200, 0) if win.centroid_px is not None else (0, 0, 255)
+        colour = _STATUS_COLOUR.get(win.status, (0, 0, 255))
         cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), colour, 1)
         if win.centroid_px is not None:
             cu, cv_ = win.centroid_px
