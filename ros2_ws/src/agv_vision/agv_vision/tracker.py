@@ -3,35 +3,32 @@
 As in the paper (section IV), the computer places windows on the image (three by default, near
 first); in each, the tracker returns the centroid of the brightest (or darkest) region. Outdoors
 the ground's own brightness changes across a window (shade, glare, exposure), so a pixel is line
-by its contrast to the **local** ground, not by an absolute level: a morphological top-hat
-(black-hat for a dark line) with a horizontal element longer than the widest blob taken removes
-everything wider, shadow edges and soft glare included; what is left is thresholded at
-``contrast_fraction`` of the window's peak contrast, never below ``min_contrast`` grey levels.
-Of the 8-connected blobs, rows whose width is not the line's at that row (from the calibration and
-``line_width_m``) do not count (glare or a streak touching the line), and blobs with too few rows
-that do are refused.
+by its contrast to the **local** ground: a morphological top-hat (black-hat for a dark line) with a
+horizontal element longer than the widest blob taken removes everything wider, shadow edges and
+soft glare included; what is left is thresholded at ``contrast_fraction`` of the window's peak
+contrast, never below ``min_contrast`` grey levels. Row by row (``agv_vision.runs``), only runs as
+wide as the line at their column count, so glare or a streak touching the line says nothing.
 
-**Gating.** The last fitted line, moved by the cart's motion since that frame (odometry), predicts
-where the line crosses each window. A window takes the candidate nearest the prediction within
-``gate_m`` on the ground and counts anything else as loss; without a prediction (at start, after
-loss) a window takes a blob only when it is the one line-like blob there. A fit that disagrees with
-the prediction by more than ``gate_m`` or ``gate_angle_deg`` (or curves more than
-``max_curvature_1pm``) is refused, after trying it without each window in turn.
+**Gating.** The last fit, moved by the cart's motion since that frame (odometry), predicts where
+the line crosses each window; a window takes the blob nearest the prediction within ``gate_m``,
+or without a prediction only a blob it has alone. A fit that curves more than
+``max_curvature_1pm`` or disagrees with the prediction (``gate_m``, ``gate_angle_deg``) is tried
+again without each window in turn (``dropped``: it follows its own blob next frame); windows that
+all agree on a line other than the predicted one (a corner) are taken as a fresh search would.
 
-**Curve.** The windows' ground points (``ground_z_m``, through the calibration) are fitted with a
-circle or line, ``A |p|^2 + B x + C y + D = 0`` (algebraic fit; exact through three points), and
-the pose is taken at base_link: the foot of the perpendicular from base_link to that curve, the
-curve's direction there and its curvature. REP-103: **distance** positive when the line passes to
-the robot's left, **angle** counter-clockwise positive, **curvature** positive turning left.
-With two windows the arc through them takes the predicted curvature (0 without one); with one,
-the predicted curve is shifted through it.
+**Curve and memory.** The windows' ground points and those seen over the last ``memory_m`` of
+travel (moved by odometry, counting less as they age) are fitted with a circle or line
+``A |p|^2 + B x + C y + D = 0`` (weighted algebraic fit, exact through three points); points that
+span less than ``CURVE_SPAN_M`` take the predicted curvature. The pose is taken at base_link: the
+foot of the perpendicular, the curve's direction there and its curvature (REP-103: distance
+positive with the line to the left, angle counter-clockwise, curvature positive turning left),
+with the covariance of the three from the centroids' noise (``centroid_sigma_px``) through the fit.
 
-**Gaps.** With no window measured, the prediction stands in ("bridged") while the cart has moved
-at most ``bridge_m`` since the last measurement, with a growing covariance; past that it is loss.
+**Gaps.** With no window measured, the memory's fit stands in ("bridged") while the cart has moved
+at most ``bridge_m`` since the last measured window; past that it is loss. Searching with odometry,
+single-window sightings are kept until they span ``ACQUIRE_SPAN_M`` on one curve.
 
-Each estimate carries the covariance of (distance, angle, curvature) from the windows' centroid
-noise (``centroid_sigma_px``, scaled to the ground) through the fit. Only window crops are
-processed, never the full frame.
+Only window crops are processed, never the full frame.
 """
 
 from __future__ import annotations
@@ -195,9 +192,9 @@ def _from_points(p: Array, weight: Array) -> Array | None:
     """The circle or line through (N >= 3) ground points, weighted, oriented from the nearest
     to the farthest (x forward)."""
     m = np.column_stack([(p * p).sum(1), p, np.ones(len(p))]) * weight[:, None]
-    if len(m) < 4:  # the reduced SVD of a 3 x 4 matrix leaves out its null vector
-        m = np.vstack([m, np.zeros((4 - len(m), 4))])
-    v = np.linalg.svd(m, full_matrices=False)[2][-1]
+    # The right singular vector of the smallest singular value: the eigenvector of M^T M with the
+    # smallest eigenvalue (a 4 x 4 problem, however many points the memory holds).
+    v = np.linalg.eigh(m.T @ m)[1][:, 0]
     order = np.argsort(p[:, 0])
     return _normalised(v, p[order[0]], p[order[-1]])
 
@@ -682,8 +679,7 @@ class LineTracker:
         with the prediction's curvature as a prior where two points leave it free."""
         _, angle, _, foot = pose
         s = (p[:, 0] - foot[0]) * math.cos(angle) + (p[:, 1] - foot[1]) * math.sin(angle)
-        w = 1.0 / (sigma * sigma)
-        m = [float(w @ s**j) for j in range(5)]  # moments of s: 1, s, ..., s^4
+        m = (1.0 / (sigma * sigma)) @ np.vander(s, 5, increasing=True)  # weighted moments of s
         info = np.array(
             [
                 [m[0], m[1], m[2] / 2.0],
@@ -694,7 +690,8 @@ class LineTracker:
         if len(p) < 3:
             var = prior.cov[2, 2] if prior is not None else _SEARCH_SIGMA_KAPPA**2
             info[2, 2] += 1.0 / max(var, 1e-12)
-        return np.linalg.inv(info + np.eye(3) * 1e-12)
+        info.flat[::4] += 1e-12
+        return np.linalg.inv(info)
 
     def _estimate(self, st: _State, used: tuple[tuple[float, float], ...]) -> LineEstimate:
         pose = _pose(st.curve)
