@@ -25,8 +25,9 @@ positive with the line to the left, angle counter-clockwise, curvature positive 
 with the covariance of the three from the centroids' noise (``centroid_sigma_px``) through the fit.
 
 **Gaps.** With no window measured, the memory's fit stands in ("bridged") while the cart has moved
-at most ``bridge_m`` since the last measured window; past that it is loss. Searching with odometry,
-single-window sightings are kept until they span ``ACQUIRE_SPAN_M`` on one curve.
+at most ``bridge_m`` since the last measured window; past that it is loss. A first pose needs its
+curvature: three windows, or (with odometry) sightings of earlier frames kept until they span
+``ACQUIRE_SPAN_M`` on one curve; without odometry two windows give the chord.
 
 Only window crops are processed, never the full frame.
 """
@@ -61,7 +62,7 @@ __all__ = [
 Array = NDArray[np.float64]
 
 CURVE_SPAN_M = 0.9  # points spanning less leave the curvature to the prediction [m]
-ACQUIRE_SPAN_M = 0.5  # searching: the points that give a first pose span at least this [m]
+ACQUIRE_SPAN_M = 0.9  # searching: the points that give a first pose span at least this [m]
 ACQUIRE_RMS_M = 0.01  # and lie on one curve to this [m]
 _EMPTY = (np.zeros((0, 2)), np.zeros(0), np.zeros(0))
 _MAX_MEMORY = 240  # ground points kept (a cart standing still sees the same ones again)
@@ -89,7 +90,7 @@ class TrackerConfig:
         12.0, 'line vs local ground, at least (below: no line) [grey]', 1.0, 255.0
     )
     contrast_fraction: float = param(
-        0.3, "threshold, as a share of the window's peak contrast [1]", 0.05, 0.95
+        0.25, "threshold, as a share of the window's peak contrast [1]", 0.05, 0.95
     )
     min_area_px: int = param(20, 'smallest blob taken for the line [px]', 1, 1000000)
     min_height_fraction: float = param(
@@ -589,7 +590,9 @@ class LineTracker:
         """
         have = [k for k, p in enumerate(points) if p is not None]
         if pred is None:
-            subsets = [tuple(have)] if len(have) >= 2 else []
+            # A first pose needs its curvature: three windows; with odometry two go to _acquire
+            # (with earlier sightings), without it two give the chord (its covariance says so).
+            subsets = [tuple(have)] if len(have) >= (3 if moving else 2) else []
         else:
             subsets = [c for n in range(len(have), -1, -1) for c in combinations(have, n)]
         pred_pose = None if pred is None else _pose(pred.curve)

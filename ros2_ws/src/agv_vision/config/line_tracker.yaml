@@ -9,7 +9,7 @@ line_tracker:
     style: bright             # the eval runner sets it (and line_width_m) from the course
     line_width_m: 0.076
     min_contrast: 12.0        # [grey] line over the local ground (top-hat), at least
-    contrast_fraction: 0.3    # threshold at this share of the window's peak contrast
+    contrast_fraction: 0.25   # threshold at this share of the window's peak contrast
     min_area_px: 20
     min_height_fraction: 0.75
     gated_height_fraction: 0.2
