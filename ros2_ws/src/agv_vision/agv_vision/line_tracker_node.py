@@ -149,10 +149,9 @@ class LineTrackerNode(Node):
                 return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), yaw + w * dt
         return None
 
-    def _motion(self, stamp_s: float) -> Motion | None:
-        """The cart's motion since the last frame, in that frame's base_link (None: unknown)."""
-        now, then = self._odom_at(stamp_s), self.odom_at_frame
-        self.odom_at_frame = now
+    def _motion(self, now: tuple[float, float, float] | None) -> Motion | None:
+        """The cart's motion since the last processed frame, in its base_link (None: unknown)."""
+        then = self.odom_at_frame
         if now is None or then is None:
             return None
         c, s = math.cos(then[2]), math.sin(then[2])
@@ -161,15 +160,16 @@ class LineTrackerNode(Node):
 
     def _on_image(self, msg: Image) -> None:
         self.counts['frames'] += 1
-        motion = self._motion(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        at = self._odom_at(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         try:
             gray = decode_image(msg.encoding, msg.width, msg.height, msg.step, msg.data)
-            result = self._tracker_for(msg.width, msg.height).process(gray, motion)
+            result = self._tracker_for(msg.width, msg.height).process(gray, self._motion(at))
         except (ImageError, CalibrationError) as err:
             self.counts['dropped'] += 1
             self.last_drop = str(err)
             self.get_logger().warn(f'frame dropped: {err}', throttle_duration_sec=5.0)
-            return
+            return  # the tracker did not see it: the next motion counts from the last one it did
+        self.odom_at_frame = at
         for win in result.windows:
             if win.status != 'found':
                 self.counts[f'windows_{win.status}'] += 1
