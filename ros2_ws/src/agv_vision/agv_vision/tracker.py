@@ -433,6 +433,8 @@ class LineTracker:
         ]
         if est is None and pred is None:
             est = self._acquire(points, sigmas, motion)
+        elif est is not None:
+            self._pending = _EMPTY  # sightings kept while searching are not moved while tracking
         self._state = est
         if est is None:
             self._centres = [None] * len(windows)  # search the full width next frame
