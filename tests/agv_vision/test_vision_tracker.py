@@ -218,7 +218,9 @@ def test_a_line_running_up_a_hill_ahead_stays_within_bounds() -> None:
     res = _track(tracker, r.render(pose))
     assert res.line is not None
     assert flat.line is not None
-    assert res.line.far_m != pytest.approx(flat.line.far_m, abs=1e-3)  # the hill shows
+    assert res.line.points_m[-1] != pytest.approx(
+        flat.line.points_m[-1], abs=1e-3
+    )  # the hill shows
     d_true, a_true = _truth(world, x, y, yaw)
     assert res.line.distance_m == pytest.approx(d_true, abs=0.03)
     assert res.line.angle_rad == pytest.approx(a_true, abs=math.radians(2.0))

@@ -66,6 +66,11 @@ def yaw_of(q: object) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """The quaternion (x, y, z, w) of a rotation by ``yaw`` [rad] about z."""
+    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
 def wrap_angle(angle: float) -> float:
     """Wrap to [-pi, pi)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -23,7 +23,7 @@ from sensor_msgs.msg import Range
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config
-from agv_common.transforms import yaw_of
+from agv_common.transforms import yaw_of, yaw_quaternion
 
 __all__ = ['CmdVelNode', 'chord_pose']
 
@@ -152,6 +152,6 @@ def chord_pose(msg: PolygonStamped) -> PoseStamped | None:
     out = PoseStamped()
     out.header = msg.header
     out.pose.position.x, out.pose.position.y = -dist * dy, dist * dx
-    angle = math.atan2(dy, dx)
-    out.pose.orientation.z, out.pose.orientation.w = math.sin(angle / 2), math.cos(angle / 2)
+    q = out.pose.orientation
+    q.x, q.y, q.z, q.w = yaw_quaternion(math.atan2(dy, dx))
     return out

@@ -34,10 +34,11 @@ from sensor_msgs.msg import Image
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
-from agv_common.transforms import wrap_angle, yaw_of
+from agv_common.transforms import Pose2D, wrap_angle, yaw_of, yaw_quaternion
 from agv_vision.calibration import load_calibration
 from agv_vision.errors import CalibrationError, ImageError
 from agv_vision.tracker import (
+    LineEstimate,
     LineTracker,
     Motion,
     TrackerConfig,
@@ -154,9 +155,8 @@ class LineTrackerNode(Node):
         then = self.odom_at_frame
         if now is None or then is None:
             return None
-        c, s = math.cos(then[2]), math.sin(then[2])
-        dx, dy = now[0] - then[0], now[1] - then[1]
-        return Motion(c * dx + s * dy, -s * dx + c * dy, wrap_angle(now[2] - then[2]))
+        dx, dy = Pose2D(*then).to_body(now[:2])
+        return Motion(float(dx), float(dy), wrap_angle(now[2] - then[2]))
 
     def _on_image(self, msg: Image) -> None:
         self.counts['frames'] += 1
@@ -193,26 +193,17 @@ class LineTrackerNode(Node):
         pose.header.frame_id = 'base_link'
         pose.pose.position.x, pose.pose.position.y = line.foot_m
         pose.pose.position.z = z
-        pose.pose.orientation.z = math.sin(line.angle_rad / 2.0)
-        pose.pose.orientation.w = math.cos(line.angle_rad / 2.0)
+        q = pose.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(line.angle_rad)
         self.pose_pub.publish(pose)
-        self.cov_pub.publish(_with_covariance(pose, line.angle_rad, line.covariance))
+        # The covariance pose and the path cost more to build than the tracking itself (Python
+        # message objects): built only for someone listening.
+        if self.cov_pub.get_subscription_count() > 0:
+            self.cov_pub.publish(_with_covariance(pose, line.angle_rad, line.covariance))
+        if self.path_pub.get_subscription_count() > 0:
+            self.path_pub.publish(_path(line, pose.header, z))
         self.last_sigma_d = math.sqrt(max(line.covariance[0], 0.0))
         self.last_curvature = line.curvature_1pm
-        far = max((math.hypot(*p) for p in line.points_m), default=3.0)
-        s = np.arange(0.0, far + PATH_STEP_M, PATH_STEP_M)
-        xy = line.sample(s)
-        path = PathMsg()
-        path.header = pose.header
-        for k, (x, y) in enumerate(xy):
-            step = PoseStamped()
-            step.header = pose.header
-            step.pose.position.x, step.pose.position.y, step.pose.position.z = float(x), float(y), z
-            heading = line.angle_rad + line.curvature_1pm * float(s[k])
-            step.pose.orientation.z = math.sin(heading / 2.0)
-            step.pose.orientation.w = math.cos(heading / 2.0)
-            path.poses.append(step)
-        self.path_pub.publish(path)
         poly = PolygonStamped()  # every window that saw the line, near first (the ISCAN's points)
         poly.header = pose.header
         poly.polygon.points = [
@@ -239,6 +230,22 @@ class LineTrackerNode(Node):
                 ('line', DiagnosticsPublisher.WARN, f'line lost ({self.lost_run} frames)', values)
             ]
         return [('line', DiagnosticsPublisher.OK, 'tracking', values)]
+
+
+def _path(line: LineEstimate, header: Any, z: float) -> PathMsg:
+    """The fitted curve from the foot to the farthest window point, a pose every PATH_STEP_M."""
+    far = max((math.hypot(*p) for p in line.points_m), default=3.0)
+    s = np.arange(0.0, far + PATH_STEP_M, PATH_STEP_M)
+    path = PathMsg()
+    path.header = header
+    for sk, (x, y) in zip(s, line.sample(s), strict=True):
+        step = PoseStamped()
+        step.header = header
+        step.pose.position.x, step.pose.position.y, step.pose.position.z = float(x), float(y), z
+        q = step.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(line.angle_rad + line.curvature_1pm * float(sk))
+        path.poses.append(step)
+    return path
 
 
 def _with_covariance(

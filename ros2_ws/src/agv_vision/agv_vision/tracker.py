@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agv_common.config import param
+from agv_common.transforms import Pose2D
 from agv_vision import runs
 from agv_vision.calibration import Calibration
 from agv_vision.errors import ImageError
@@ -155,14 +156,6 @@ class LineEstimate(NamedTuple):
     points_m: tuple[tuple[float, float], ...]  # the windows' ground points used, near first
     covariance: tuple[float, ...]  # 3x3 row-major, of (distance, angle, curvature)
     bridged: bool  # True: predicted from an earlier fit and the motion, no window measured
-
-    @property
-    def near_m(self) -> tuple[float, float]:
-        return self.points_m[0] if self.points_m else self.foot_m
-
-    @property
-    def far_m(self) -> tuple[float, float]:
-        return self.points_m[-1] if self.points_m else self.foot_m
 
     def sample(self, s_m: Array) -> Array:
         """Points (N, 2) of the fitted curve at arclengths ``s_m`` from the foot."""
@@ -359,8 +352,7 @@ class LineTracker:
             self._pending = _EMPTY
             return None
         mem, sig, age = self._pending
-        c, s = math.cos(motion.dyaw), math.sin(motion.dyaw)
-        mem = (mem - [motion.dx, motion.dy]) @ np.array([[c, -s], [s, c]])
+        mem = Pose2D(*motion).to_body(mem)
         age = age + math.hypot(motion.dx, motion.dy)
         keep = age <= self.cfg.memory_m
         new = [k for k, p in enumerate(points) if p is not None]
@@ -462,8 +454,7 @@ class LineTracker:
         if not all(math.isfinite(x) for x in motion):
             return None
         step = math.hypot(motion.dx, motion.dy)
-        c, s = math.cos(motion.dyaw), math.sin(motion.dyaw)
-        mem = (st.memory - [motion.dx, motion.dy]) @ np.array([[c, -s], [s, c]])
+        mem = Pose2D(*motion).to_body(st.memory)
         age = st.age + step
         keep = (age <= self.cfg.memory_m) & (mem[:, 0] > -0.5)
         grow = np.diag(np.square(_PROCESS_SIGMA)) * max(step, 1e-3)
