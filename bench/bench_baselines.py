@@ -13,7 +13,7 @@ import numpy as np
 from figures import Figure
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ('agv_common', 'agv_fuzzy', 'agv_sim', 'agv_baselines'):
+for pkg in ('agv_common', 'agv_follower', 'agv_sonar', 'agv_fuzzy', 'agv_sim', 'agv_baselines'):
     p = str(ROOT / 'ros2_ws/src' / pkg)
     if p not in sys.path:
         sys.path.insert(0, p)
@@ -30,7 +30,8 @@ from agv_baselines import (  # noqa: E402
     StanleyConfig,
 )
 from agv_common.transforms import Pose2D  # noqa: E402
-from agv_fuzzy.controller import Controller, ControllerConfig, load_engines  # noqa: E402
+from agv_follower import Follower  # noqa: E402
+from agv_fuzzy.controller import ControllerConfig, FuzzyLaw, load_engines  # noqa: E402
 
 N_STEPS = 5000
 REPEATS = 5
@@ -39,10 +40,10 @@ REPEATS = 5
 def _cores() -> dict[str, object]:
     fuzzy_cfg = ControllerConfig()
     return {
-        'pure_pursuit': PurePursuit(PurePursuitConfig()),
-        'stanley': Stanley(StanleyConfig()),
-        'pid_follower': PidFollower(PidFollowerConfig()),
-        'fuzzy_controller': Controller(fuzzy_cfg, *load_engines(fuzzy_cfg)),
+        'pure_pursuit': Follower(PurePursuitConfig(), PurePursuit(PurePursuitConfig())),
+        'stanley': Follower(StanleyConfig(), Stanley(StanleyConfig())),
+        'pid_follower': Follower(PidFollowerConfig(), PidFollower(PidFollowerConfig())),
+        'fuzzy_controller': Follower(fuzzy_cfg, FuzzyLaw(fuzzy_cfg, *load_engines(fuzzy_cfg))),
     }
 
 
@@ -76,7 +77,8 @@ def run() -> Iterator[Figure]:
         ('stanley', Stanley, StanleyConfig),
         ('pid_follower', PidFollower, PidFollowerConfig),
     ):
-        log = drive(cls(cfg_cls(sonar_names=[])), line, Pose2D(0.0, 0.0, 0.0), 25.0)
+        cfg = cfg_cls(sonar_names=[])
+        log = drive(Follower(cfg, cls(cfg)), line, Pose2D(0.0, 0.0, 0.0), 25.0)
         arc = np.asarray(log['arc'])
         x = np.abs(np.asarray(log['xtrack']))[arc < end - 1.0]
         yield Figure(f'baselines.{name}.kinematic_curve_peak_xtrack_m', float(x.max()), 'm')

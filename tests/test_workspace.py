@@ -33,8 +33,9 @@ EXPECTED = {
     'agv_sonar': {'sonar_driver'},
     'agv_fuzzy': {'fuzzy_controller', 'fuzzy_tool'},
     'agv_baselines': {'pure_pursuit', 'stanley', 'pid_follower'},
+    'agv_follower': set(),
     'agv_bag': {'recorder', 'player', 'bag_repair'},
-    'agv_eval': {'evaluate', 'run_logger'},
+    'agv_eval': {'evaluate', 'run_logger', 'tune'},
 }
 
 
@@ -85,7 +86,7 @@ def _run(install: Path, command: str, timeout: float = 60.0) -> subprocess.Compl
 def test_colcon_installs_every_executable_under_lib_pkg(install: Path) -> None:
     for pkg, exes in EXPECTED.items():
         lib = install / pkg / 'lib' / pkg
-        found = {p.name for p in lib.iterdir() if os.access(p, os.X_OK)}
+        found = {p.name for p in lib.iterdir() if os.access(p, os.X_OK)} if lib.is_dir() else set()
         assert exes <= found, f'{pkg}: missing {exes - found}'
         assert (install / pkg / 'share' / pkg / 'package.xml').is_file()
         marker = install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg

@@ -236,10 +236,13 @@ class _Lockstep:
             ok = self.g.spin_until(lambda: ctl.get_clock().now().nanoseconds == t_ns, 5.0)
         elif topic == 'line/pose':
             s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ok = self.g.spin_until(lambda: core._pose is not None and core._pose[2] == s, 5.0)
+            ok = self.g.spin_until(
+                lambda: (line := core.perception._line) is not None and line.stamp_s == s, 5.0
+            )
         else:
             name, s = topic.split('/')[1], msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ok = self.g.spin_until(lambda: core._ranges.get(name, (0, -1))[1] == s, 5.0)
+            ranges = core.perception._ranges
+            ok = self.g.spin_until(lambda: ranges.get(name, (0, -1))[1] == s, 5.0)
         assert ok, topic
 
     def wait_cmds(self, n: int) -> None:

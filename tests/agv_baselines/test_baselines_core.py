@@ -13,8 +13,6 @@ import yaml
 from baselines_sim import curve_line, drive, line_pose, straight_line
 
 from agv_baselines import (
-    BaselineConfigError,
-    LinePose,
     Pid,
     PidFollower,
     PidFollowerConfig,
@@ -23,11 +21,11 @@ from agv_baselines import (
     Stanley,
     StanleyConfig,
     cross_track_error,
-    goal_point,
     pursuit_curvature,
 )
+from agv_common.errors import ConfigError
 from agv_common.transforms import Pose2D
-from agv_fuzzy.supervisor import Situation
+from agv_follower import Follower, LineSample, Situation, goal_point
 
 CORES = {
     'pure_pursuit': (PurePursuit, PurePursuitConfig),
@@ -37,9 +35,23 @@ CORES = {
 NO_SONARS: dict[str, Any] = {'sonar_names': []}
 
 
-def _core(name: str, **kw: Any) -> Any:
+# The two centre transducers, straight ahead: their echoes are in the cart's path.
+TWO: dict[str, Any] = {
+    'sonar_names': ['left', 'right'],
+    'sonar_x_m': [1.2, 1.2],
+    'sonar_y_m': [0.12, -0.12],
+    'sonar_yaws_rad': [0.0, 0.0],
+}
+
+
+def _core(name: str, **kw: Any) -> Follower:
     cls, cfg_cls = CORES[name]
-    return cls(cfg_cls(**{**NO_SONARS, **kw}))
+    cfg = cfg_cls(**{**NO_SONARS, **kw})
+    return Follower(cfg, cls(cfg))
+
+
+def LinePose(x: float, y: float, angle: float, stamp: float) -> LineSample:  # noqa: N802
+    return LineSample(x, y, angle, math.nan, stamp)
 
 
 def _run_steady(core: Any, distance_m: float, angle_rad: float, seconds: float = 3.0) -> Any:
@@ -230,7 +242,7 @@ def test_nan_pose_is_counted_ignored_and_leads_to_vision_loss(name: str) -> None
 @pytest.mark.parametrize('name', CORES)
 def test_sonar_stop_distance_stops_and_stale_sonars_cap_the_speed(name: str) -> None:
     names = ['left', 'right']
-    core = _core(name, sonar_names=names, max_accel_mps2=10.0)
+    core = _core(name, **TWO, max_accel_mps2=10.0)
     for i in range(20):
         t = i * 0.05
         core.on_pose(0.0, 0.0, t)
@@ -262,8 +274,9 @@ def test_sonar_stop_distance_stops_and_stale_sonars_cap_the_speed(name: str) -> 
 
 
 def test_inconsistent_timeouts_are_a_config_error() -> None:
-    with pytest.raises(BaselineConfigError, match='lost_timeout_s'):
-        Stanley(StanleyConfig(lost_timeout_s=0.2, pose_timeout_s=0.5))
+    cfg = StanleyConfig(lost_timeout_s=0.2, pose_timeout_s=0.5)
+    with pytest.raises(ConfigError, match='lost_timeout_s'):
+        Follower(cfg, Stanley(cfg))
 
 
 def test_line_pose_helper_agrees_with_the_architecture_signs() -> None:
@@ -293,13 +306,13 @@ def test_params_file_names_every_field_with_its_default(name: str) -> None:
 @pytest.mark.parametrize('name', CORES)
 def test_an_echo_ahead_caps_the_speed_to_what_can_stop_before_the_stop_distance(name: str) -> None:
     names = ['left', 'right']
-    core = _core(name, sonar_names=names, max_accel_mps2=10.0)
+    core = _core(name, **TWO, max_accel_mps2=10.0)
     for i, rng in enumerate([math.inf] * 10 + [1.3] * 10):
         t = i * 0.05
         core.on_pose(0.0, 0.0, t)
         for n in names:
             core.on_range(n, rng, t)
         cmd = core.step(t)
-    assert cmd.situation is Situation.LINE_CLEAR
+    assert cmd.situation is Situation.OBSTACLE  # 1.3 m: the obstacle class, graded
     # 0.5 m of room at 0.9 m/s^2: sqrt(2 * 0.9 * 0.5) = 0.95 m/s, not the 2.2 m/s top speed.
     assert cmd.speed_mps == pytest.approx(math.sqrt(2 * 0.9 * 0.5))

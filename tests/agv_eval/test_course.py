@@ -14,10 +14,10 @@ from agv_eval.errors import CourseError
 from agv_sim.world import load_world
 
 PAPER_CASES = {'straight', 'curved', 'angular', 'extreme'}
-MORE = {'s_curve', 'hairpin', 'hill', 'dashed', 'obstacle_curve'}
+MORE = {'s_curve', 'hairpin', 'hill', 'dashed', 'obstacle_curve', 'chicane'}
 
 
-def test_shipped_courses_include_the_paper_cases_and_five_more():
+def test_shipped_courses_include_the_paper_cases_and_six_more():
     names = {load_course(p).name for p in shipped_courses()}
     assert names >= PAPER_CASES | MORE
 

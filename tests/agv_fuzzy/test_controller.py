@@ -1,171 +1,177 @@
-"""The controller core driven with explicit times: signs, obstacles, vision loss, safety, NaN."""
+"""The fuzzy steering law in the follower core, driven with explicit times: signs, top speed,
+curvature, the blend, obstacle shifts, and the rule files it is made of."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
+from typing import Any
 
 import pytest
+import yaml
 
-from agv_fuzzy.controller import Controller, ControllerConfig, load_engines
-from agv_fuzzy.supervisor import Situation
+from agv_common.errors import ConfigError
+from agv_follower import Follower, LineSample, Memberships, Percept, Situation
+from agv_follower.perception import Echo
+from agv_fuzzy.controller import ControllerConfig, FuzzyLaw, load_engines, lookahead_offset
+from agv_fuzzy.design import BOUNDS, Design, load_design, rulebase_texts, set_params
+from agv_fuzzy.errors import RuleBaseError
 
+CONFIG = Path(__file__).resolve().parents[2] / 'ros2_ws/src/agv_fuzzy/config'
 NAMES = ControllerConfig().sonar_names
 ENGINES = load_engines(ControllerConfig())
 
 
-def _ctl(**kw: object) -> Controller:
+def _follower(**kw: Any) -> Follower:
     cfg = dataclasses.replace(ControllerConfig(), **kw)
-    return Controller(cfg, *ENGINES)
+    return Follower(cfg, FuzzyLaw(cfg, *ENGINES))
 
 
-def _feed(c: Controller, t: float, distance: float | None, ranges: dict[str, float] | None = None):
-    if distance is not None:
-        c.on_pose(distance, 0.0, t)
-    for n in NAMES:
-        c.on_range(n, (ranges or {}).get(n, math.inf), t)
-
-
-def _drive(c: Controller, t0: float, t1: float, distance: float | None, ranges=None):  # type: ignore[no-untyped-def]
+def _drive(f: Follower, t0: float, t1: float, distance: float, ranges: dict | None = None) -> Any:
     cmd = None
-    t = t0
-    while t < t1 - 1e-9:
-        _feed(c, t, distance, ranges)
-        cmd = c.step(t)
-        t += 0.05
+    for i in range(round((t1 - t0) / 0.05)):
+        t = t0 + i * 0.05
+        f.on_pose(distance, 0.0, t)
+        for n in NAMES:
+            f.on_range(n, (ranges or {}).get(n, math.inf), t)
+        cmd = f.step(t)
     return cmd
 
 
-def test_line_to_the_left_turns_left_and_to_the_right_turns_right() -> None:
-    left = _drive(_ctl(), 0.0, 3.0, 0.4)
-    right = _drive(_ctl(), 0.0, 3.0, -0.4)
-    centred = _drive(_ctl(), 0.0, 3.0, 0.0)
+def _law() -> FuzzyLaw:
+    return FuzzyLaw(ControllerConfig(), *ENGINES)
+
+
+def _percept(*echoes: Echo) -> Percept:
+    return Percept(None, 0.0, 0.0, echoes, math.inf, math.inf, False)
+
+
+ON_LINE = LineSample(0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_line_to_the_left_turns_left_and_a_straight_reaches_top_speed() -> None:
+    left = _drive(_follower(), 0.0, 3.0, 0.3)
+    right = _drive(_follower(), 0.0, 3.0, -0.3)
+    centred = _drive(_follower(), 0.0, 3.0, 0.0)
     assert left.situation is Situation.LINE_CLEAR
     assert left.yaw_rate_rps > 0.1
     assert right.yaw_rate_rps == pytest.approx(-left.yaw_rate_rps, abs=1e-9)
     assert abs(centred.yaw_rate_rps) < 1e-9
-    assert centred.speed_mps > left.speed_mps > 0.5  # further from the line: slower
-    assert centred.speed_mps <= 2.2
+    assert centred.speed_mps == pytest.approx(2.2)  # top speed on a straight
+    assert centred.speed_mps > left.speed_mps > 0.5  # off the line: slower
 
 
-def test_speed_ramps_up_at_the_acceleration_limit() -> None:
-    c = _ctl()
-    first = _drive(c, 0.0, 0.05, 0.0)
-    assert first.speed_mps == pytest.approx(1.0 * 0.05)
+def test_the_error_is_the_lines_offset_at_the_lookahead() -> None:
+    assert lookahead_offset(LineSample(0.0, 0.5, 0.0, math.nan, 0.0), 0.0, 1.5) == 0.5
+    assert lookahead_offset(LineSample(0.0, 0.5, 0.0, math.nan, 0.0), 0.3, 1.5) == 0.8
+    a = 0.2  # a line through base_link at angle a: its point 1.5 m away
+    assert lookahead_offset(LineSample(0.0, 0.0, a, math.nan, 0.0), 0.0, 1.5) == pytest.approx(
+        1.5 * math.sin(a)
+    )
+    far = LineSample(0.0, 3.0, 0.0, math.nan, 0.0)  # beyond the look-ahead: the nearest point
+    assert lookahead_offset(far, 0.0, 1.5) == pytest.approx(3.0)
 
 
-def test_obstacle_ahead_slows_and_steers_toward_the_free_side() -> None:
-    clear = _drive(_ctl(), 0.0, 3.0, 0.0)
-    # obstacle ahead, a little to the left: right side has more room
-    ranges = {'center_left': 1.8, 'center_right': 2.2, 'left_front': 2.0}
-    c = _ctl()
-    _drive(c, 0.0, 3.0, 0.0)
-    cmd = _drive(c, 3.0, 3.5, 0.0, ranges)
-    assert cmd.situation is Situation.OBSTACLE_AHEAD
-    assert cmd.speed_mps < 0.5 * clear.speed_mps
-    assert cmd.yaw_rate_rps < -0.05  # away from the obstacle: right
-    mirrored = {'center_right': 1.8, 'center_left': 2.2, 'right_front': 2.0}
-    c2 = _ctl()
-    assert _drive(c2, 0.0, 0.5, 0.0, mirrored).yaw_rate_rps > 0.05
+def test_the_curvature_input_is_measured_or_from_the_angle_rate() -> None:
+    law = _law()
+    p = _percept()._replace(angle_rate_rps=0.1)
+    m = Memberships(0.0, 0.0)
+    bent = law.steer(ON_LINE._replace(curvature_1pm=0.1), p, m, 1.0, 0.05)
+    assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 1.0) == pytest.approx(0.1)
+    assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 0.1) == 0.0  # too slow
+    assert bent.is_curvature and bent.value >= 0.0
 
 
-def test_vision_loss_slows_then_stops_after_the_timeout() -> None:
-    c = _ctl()
-    before = _drive(c, 0.0, 3.0, 0.0)
-    lost = _drive(c, 3.0, 4.5, None)  # no pose since t=2.95
-    assert lost.situation is Situation.VISION_LOST
-    assert 0.0 < lost.speed_mps < before.speed_mps
-    assert lost.speed_mps == pytest.approx(0.2 * 2.2)
-    assert lost.yaw_rate_rps == 0.0  # holds the heading
-    stopped = _drive(c, 4.5, 7.0, None)
-    assert stopped.situation is Situation.STOPPED
-    assert stopped.speed_mps == 0.0
-    again = _drive(c, 7.0, 9.0, 0.0)  # line back: drives again
-    assert again.situation is Situation.LINE_CLEAR
-    assert again.speed_mps > 0.5
+def test_the_curve_membership_blends_in_the_sharp_curve_engine() -> None:
+    line = LineSample(0.0, 0.1, 0.6, math.nan, 0.0)
+    p = _percept()
+    alone = _law().steer(line, p, Memberships(0.0, 0.0), 1.0, 0.05)
+    curve = _law().steer(line, p, Memberships(0.0, 1.0), 1.0, 0.05)
+    half = _law().steer(line, p, Memberships(0.0, 0.5), 1.0, 0.05)
+    assert half.value == pytest.approx((alone.value + curve.value) / 2)
+    assert half.speed_fraction == pytest.approx((alone.speed_fraction + curve.speed_fraction) / 2)
+    assert curve.speed_fraction < alone.speed_fraction  # the sharp-curve engine is slower
 
 
-@pytest.mark.parametrize('name', NAMES)
-def test_the_stop_distance_always_wins(name: str) -> None:
-    c = _ctl()
-    _drive(c, 0.0, 3.0, 0.5)
-    cmd = _drive(c, 3.0, 3.1, 0.5, {name: 0.5})
-    assert cmd.situation is Situation.EMERGENCY_STOP
-    assert (cmd.speed_mps, cmd.yaw_rate_rps) == (0.0, 0.0)
+def _echo(x: float, y: float) -> Echo:
+    return Echo('center_right', math.hypot(x - 1.2, y), x, y)
 
 
-def test_too_close_echo_minus_infinity_stops() -> None:
-    c = _ctl()
-    cmd = _drive(c, 0.0, 0.2, 0.0, {'left_front': -math.inf})
-    assert cmd.situation is Situation.EMERGENCY_STOP
+def test_an_echo_right_of_the_line_shifts_the_followed_line_left_and_the_shift_holds() -> None:
+    law = _law()
+    m = Memberships(1.0, 0.0)
+    # A barrel surface 0.6 m right of the line, 1 m ahead of the body front.
+    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
+    assert law.shift_m == pytest.approx(0.6 - 0.6 + Design()['clearance_m'], abs=0.05)
+    assert s.value > 0.0  # steer left, away from it
+    assert s.speed_fraction < 1.0
+    held = law.shift_m
+    for _ in range(40):  # 2 m at 1 m/s: inside shift_hold_m (+ its 1 m ahead)
+        law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
+    assert law.shift_m == held
+    for _ in range(60):  # then let go over shift_release_m
+        law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
+    assert law.shift_m == 0.0
+    # The next barrel on the other side takes over at once.
+    law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
+    law.steer(ON_LINE, _percept(_echo(2.2, 0.6)), m, 1.0, 0.05)
+    assert law.shift_m < 0.0
 
 
-def test_nan_inputs_are_counted_and_ignored() -> None:
-    c = _ctl()
-    _drive(c, 0.0, 1.0, 0.3)
-    ref = c.step(1.0)
-    assert not c.on_pose(math.nan, 0.0, 1.02)
-    assert not c.on_range('left_front', math.nan, 1.02)
-    assert not c.on_range('bogus', 1.0, 1.02)
-    cmd = c.step(1.05)
-    assert c.counters['nan_pose'] == 1
-    assert c.counters['nan_range'] == 1
-    assert c.counters['unknown_sonar'] == 1
-    assert cmd.yaw_rate_rps == pytest.approx(ref.yaw_rate_rps, abs=0.05)
+def test_a_shift_that_cannot_be_made_is_not_asked_for() -> None:
+    law = _law()
+    # Dead on the line: a pass needs half the body plus the clearance, over max_shift_m.
+    law.steer(ON_LINE, _percept(_echo(2.2, 0.0)), Memberships(1.0, 0.0), 1.0, 0.05)
+    assert law.shift_m == 0.0
 
 
-def test_silent_sonars_cap_the_speed_and_are_counted() -> None:
-    c = _ctl()
-    t = 0.0
-    cmd = None
-    while t < 4.0:
-        c.on_pose(0.0, 0.0, t)
-        cmd = c.step(t)
-        t += 0.05
-    assert cmd is not None
-    assert cmd.speed_mps == pytest.approx(0.42)  # blind_speed_mps
-    assert c.counters['stale_sonar_steps'] == c.counters['steps']
+def test_a_barrel_in_the_path_stops_the_cart_at_the_stop_distance() -> None:
+    f = _follower(max_accel_mps2=10.0)
+    _drive(f, 0.0, 1.0, 0.0)
+    cmd = _drive(f, 1.0, 1.5, 0.0, {'center_left': 0.4, 'center_right': 0.4})
+    assert cmd.situation is Situation.EMERGENCY_STOP and cmd.speed_mps == 0.0
 
 
-def test_sharp_curve_fires_its_engine_and_turns_with_the_line() -> None:
-    c = _ctl()
-    t = 0.0
-    cmd = None
-    while t < 2.0:
-        c.on_pose(0.0, 0.7, t)
-        for n in NAMES:
-            c.on_range(n, math.inf, t)
-        cmd = c.step(t)
-        t += 0.05
-    assert cmd is not None
-    assert cmd.situation is Situation.SHARP_CURVE
-    assert cmd.yaw_rate_rps > 0.3
-    assert cmd.speed_mps < 0.6 * 2.2
+def test_rule_bases_with_other_inputs_are_refused() -> None:
+    cfg = ControllerConfig(line_rules=str(CONFIG / 'obstacle_avoidance.rules.yaml'))
+    with pytest.raises(RuleBaseError, match="gives the inputs \\['error', 'curvature'\\]"):
+        load_engines(cfg)
 
 
-def test_the_cart_does_not_move_before_it_has_seen_the_line() -> None:
-    c = _ctl()
-    cmd = _drive(c, 0.0, 1.0, None)
-    assert cmd.situation is Situation.STOPPED
-    assert cmd.speed_mps == 0.0
-    assert _drive(c, 1.0, 1.5, 0.0).situation is Situation.LINE_CLEAR
-
-
-def test_the_params_file_sets_every_field_and_matches_the_sonar_driver_sectors() -> None:
-    from pathlib import Path
-
-    import yaml
-
-    root = Path(__file__).resolve().parents[2] / 'ros2_ws/src'
-    ours = yaml.safe_load((root / 'agv_fuzzy/config/fuzzy_controller.yaml').read_text())
+def test_the_params_file_sets_every_field_and_the_design_it_was_made_from() -> None:
+    ours = yaml.safe_load((CONFIG / 'fuzzy_controller.yaml').read_text())
     params = ours['fuzzy_controller']['ros__parameters']
     assert set(params) == {f.name for f in dataclasses.fields(ControllerConfig)}
-    c = Controller(ControllerConfig(**params), *ENGINES)
-    assert c._sector == {
-        'left_corner': 'left',
-        'left_front': 'left',
-        'center_left': 'center',
-        'center_right': 'center',
-        'right_front': 'right',
-        'right_corner': 'right',
-    }
+    design = load_design(CONFIG / 'fuzzy_design.yaml')
+    for k, v in design.node_params().items():
+        assert params[k] == pytest.approx(v)
+    for name, text in rulebase_texts(design).items():  # the shipped rule files are its output
+        assert (CONFIG / name).read_text() == text
+
+
+def test_design_values_are_clamped_to_their_bounds_and_unknown_names_refused(
+    tmp_path: Path,
+) -> None:
+    # Inside, not on, the bounds: CMA-ES moves a start on a bound inward.
+    assert all(lo < d < hi for d, lo, hi in BOUNDS.values())
+    d = Design({'lookahead_m': 99.0})
+    assert d['lookahead_m'] == BOUNDS['lookahead_m'][2]
+    with pytest.raises(ValueError, match='unknown design parameters'):
+        Design({'lookahed_m': 1.0})
+    bad = tmp_path / 'd.yaml'
+    bad.write_text('design: {lookahead_m: fast}\n')
+    with pytest.raises(ConfigError, match='must be numbers'):
+        load_design(bad)
+    bad.write_text('[1, 2')
+    with pytest.raises(ConfigError, match='cannot read'):
+        load_design(bad)
+
+
+def test_set_params_rewrites_values_and_keeps_comments(tmp_path: Path) -> None:
+    f = tmp_path / 'p.yaml'
+    f.write_text('n:\n  ros__parameters:\n    lookahead_m: 1.5   # why\n    other: 2\n')
+    set_params(f, {'lookahead_m': 1.25})
+    assert f.read_text().splitlines()[2] == '    lookahead_m: 1.25   # why'
+    with pytest.raises(ValueError, match="'missing'"):
+        set_params(f, {'missing': 1.0})

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.parameter import Parameter
@@ -90,8 +89,12 @@ def test_node_turns_toward_the_line_avoids_stops_and_handles_vision_loss() -> No
         assert g.spin_until(lambda: p.last().linear.x > 1.5)  # clear road: near top speed
         before = p.last().linear.x
         p.ranges.update(center_left=1.8, center_right=2.2, left_front=2.0)
-        assert g.spin_until(lambda: p.last().linear.x < 0.5 * before and p.last().angular.z < -0.05)
-        assert ctl.core.situation.value == 'obstacle_ahead'
+        # A barrel ahead, a little left: slow down and steer to pass it.
+        assert g.spin_until(
+            lambda: p.last().linear.x < 0.7 * before and abs(p.last().angular.z) > 0.05
+        )
+        assert ctl.core.situation.value == 'obstacle'
+        assert ctl.core.law.shift_m != 0.0
         p.ranges['right_front'] = 0.5  # inside the stop distance
         assert g.spin_until(lambda: p.last().linear.x == 0.0 and p.last().angular.z == 0.0)
         assert ctl.core.situation.value == 'emergency_stop'
@@ -130,20 +133,3 @@ def test_node_publishes_twist_stamped_and_counts_nan_in_diagnostics() -> None:
             return False
 
         assert g.spin_until(reported)
-
-
-def test_the_chord_input_is_the_line_through_the_nearest_and_farthest_window_points() -> None:
-    from geometry_msgs.msg import Point32, PolygonStamped
-
-    from agv_fuzzy.cmd_vel_node import chord_pose
-
-    poly = PolygonStamped()
-    poly.header.frame_id = 'base_link'
-    poly.polygon.points = [Point32(x=1.0, y=0.0), Point32(x=1.5, y=0.4), Point32(x=2.0, y=1.0)]
-    pose = chord_pose(poly)
-    assert pose is not None and pose.header.frame_id == 'base_link'
-    yaw = 2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)
-    assert yaw == pytest.approx(math.pi / 4)  # through (1, 0) and (2, 1): y = x - 1
-    assert (pose.pose.position.x, pose.pose.position.y) == pytest.approx((0.5, -0.5))
-    poly.polygon.points = poly.polygon.points[:1]
-    assert chord_pose(poly) is None  # one window: no line

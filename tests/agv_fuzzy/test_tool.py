@@ -18,22 +18,22 @@ PNG = b'\x89PNG'
 def test_membership_and_surface_plots_are_png(tmp_path: Path) -> None:
     assert main(['mf', LINE, str(tmp_path / 'mf.png')]) == 0
     args = ['surface', str(CONFIG / 'obstacle_avoidance.rules.yaml'), str(tmp_path / 's.png')]
-    assert main([*args, '--inputs', 'left', 'right', '--fix', 'center=2']) == 0
+    assert main([*args, '--inputs', 'side', 'ahead']) == 0
     assert (tmp_path / 'mf.png').read_bytes()[:4] == PNG
     assert (tmp_path / 's.png').read_bytes()[:4] == PNG
 
 
 def test_surface_is_antisymmetric_in_the_error_for_the_line_rule_base() -> None:
     eng = Engine(load_rulebase(LINE))
-    _, _, z = surface(eng, 'yaw_rate', ('error', 'error_rate'), {}, n=21)
+    _, _, z = surface(eng, 'path_curvature', ('error', 'curvature'), {}, n=21)
     assert z == pytest.approx(-z[::-1, ::-1], abs=1e-9)  # symmetric sets and rules
     assert z[10, 15] > 0.0  # line to the left: turn left
 
 
 def test_eval_prints_each_output(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(['eval', LINE, 'error=0.4', 'error_rate=0']) == 0
+    assert main(['eval', LINE, 'error=0.4', 'curvature=0']) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith('yaw_rate = 0.')
+    assert out[0].startswith('path_curvature = 0.')
     assert out[1].startswith('speed = ')
 
 
@@ -46,7 +46,7 @@ def test_convert_to_fis_and_back(tmp_path: Path) -> None:
 
 
 def test_bad_input_exits_2_with_a_message(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(['eval', LINE, 'error=nan', 'error_rate=0']) == 2
+    assert main(['eval', LINE, 'error=nan', 'curvature=0']) == 2
     assert "input 'error' is nan (inputs must be finite)" in capsys.readouterr().err
     assert main(['eval', LINE, 'error']) == 2
     assert main(['mf', '/nonexistent.yaml', '/tmp/x.png']) == 2

@@ -22,7 +22,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- ray (sweeps, agv_eval.sweep): pip only (no rosdep key); in the workspace venv -->
+  <!-- ray (sweeps, agv_eval.sweep) and cma (scripts/tune, agv_eval.tune): pip only (no rosdep
+       key); in the workspace venv -->
 
   <test_depend>python3-pytest</test_depend>
 

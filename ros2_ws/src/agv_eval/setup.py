@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'run_logger = agv_eval.run_logger_node:main',
+            'tune = agv_eval.tune:main',
             'evaluate = agv_eval.cli:main',
         ],
     },

@@ -17,14 +17,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from agv_baselines.base import BaselineController, CommonConfig, LinePose, Steer
 from agv_common.config import param
+from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer
 
 __all__ = ['Pid', 'PidFollower', 'PidFollowerConfig']
 
 
 @dataclasses.dataclass(frozen=True)
-class PidFollowerConfig(CommonConfig):
+class PidFollowerConfig(FollowerConfig):
     """Parameters of the ``pid_follower`` node (see config/pid_follower.yaml)."""
 
     lookahead_m: float = param(1.5, 'error = distance + lookahead * angle [m]', 0.0, 10.0)
@@ -83,13 +83,14 @@ class Pid:
         return self.output
 
 
-class PidFollower(BaselineController):
-    """The ``pid_follower`` core: the PID runs once per new line pose, on the pose stamps."""
+class PidFollower:
+    """The ``pid_follower`` steering law: the PID runs once per new line pose, on its stamps."""
 
-    cfg: PidFollowerConfig
+    warn_counters: tuple[str, ...] = ()
 
     def __init__(self, cfg: PidFollowerConfig) -> None:
-        super().__init__(cfg)
+        self.cfg = cfg
+        self.counters: dict[str, int] = {}
         self.pid = Pid(
             cfg.kp_rps_per_m,
             cfg.ki_rps_per_m_s,
@@ -100,6 +101,8 @@ class PidFollower(BaselineController):
             max_gap_s=cfg.pose_timeout_s,
         )
 
-    def steer(self, line: LinePose, speed_mps: float) -> Steer:
+    def steer(
+        self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
+    ) -> Steer:
         error = line.y_m + self.cfg.lookahead_m * line.angle_rad
         return Steer(self.pid.update(error, line.stamp_s), False, error)

@@ -1,18 +1,18 @@
-"""The ``pid_follower`` node: the PidFollower core in the baseline shell."""
+"""The ``pid_follower`` node: the PidFollower core in the follower shell."""
 
 from __future__ import annotations
 
 import sys
 from typing import Any
 
-from agv_baselines.node import BaselineNode
 from agv_baselines.pid_follower import PidFollower, PidFollowerConfig
 from agv_common.ros import node_main
+from agv_follower.node import FollowerNode
 
 __all__ = ['PidFollowerNode', 'main']
 
 
-class PidFollowerNode(BaselineNode):
+class PidFollowerNode(FollowerNode):
     """Line pose and sonar ranges in, ``cmd_vel`` out, at ``rate_hz`` on the node clock."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -10,16 +10,15 @@ goal has curvature k = 2 y_g / L^2. The yaw rate is then w = v k.
 from __future__ import annotations
 
 import dataclasses
-import math
 
-from agv_baselines.base import BaselineController, CommonConfig, LinePose, Steer
 from agv_common.config import param
+from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer, goal_point
 
-__all__ = ['PurePursuit', 'PurePursuitConfig', 'goal_point', 'pursuit_curvature']
+__all__ = ['PurePursuit', 'PurePursuitConfig', 'pursuit_curvature']
 
 
 @dataclasses.dataclass(frozen=True)
-class PurePursuitConfig(CommonConfig):
+class PurePursuitConfig(FollowerConfig):
     """Parameters of the ``pure_pursuit`` node (see config/pure_pursuit.yaml)."""
 
     lookahead_m: float = param(1.5, 'lookahead distance L at standstill [m]', 0.1, 20.0)
@@ -28,31 +27,24 @@ class PurePursuitConfig(CommonConfig):
     )
 
 
-def goal_point(line: LinePose, lookahead_m: float) -> tuple[float, float]:
-    """The point on the line ray at distance ``lookahead_m`` from base_link, ahead along the line.
-
-    If the line is farther away than the lookahead, the ray never reaches the circle: the goal is
-    then the line's nearest point, which turns the cart straight toward it.
-    """
-    ux, uy = math.cos(line.angle_rad), math.sin(line.angle_rad)
-    b = line.x_m * ux + line.y_m * uy  # along-line coordinate of base_link's projection, negated
-    disc = b * b - (line.x_m**2 + line.y_m**2 - lookahead_m**2)
-    s = -b + math.sqrt(disc) if disc >= 0.0 else -b
-    return line.x_m + s * ux, line.y_m + s * uy
-
-
 def pursuit_curvature(goal_x_m: float, goal_y_m: float) -> float:
     """Curvature [1/m] of the arc tangent to x at base_link through the goal: 2 y / (x^2 + y^2)."""
     d2 = goal_x_m * goal_x_m + goal_y_m * goal_y_m
     return 0.0 if d2 < 1e-12 else 2.0 * goal_y_m / d2
 
 
-class PurePursuit(BaselineController):
-    """The ``pure_pursuit`` core; error for the speed law = the goal point's lateral offset."""
+class PurePursuit:
+    """The ``pure_pursuit`` steering law; its error (slows the cart) = the goal point's offset."""
 
-    cfg: PurePursuitConfig
+    warn_counters: tuple[str, ...] = ()
 
-    def steer(self, line: LinePose, speed_mps: float) -> Steer:
+    def __init__(self, cfg: PurePursuitConfig) -> None:
+        self.cfg = cfg
+        self.counters: dict[str, int] = {}
+
+    def steer(
+        self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
+    ) -> Steer:
         lookahead = self.cfg.lookahead_m + self.cfg.lookahead_time_s * max(0.0, speed_mps)
         gx, gy = goal_point(line, lookahead)
         return Steer(pursuit_curvature(gx, gy), True, gy)

@@ -1,18 +1,18 @@
-"""The ``pure_pursuit`` node: the PurePursuit core in the baseline shell."""
+"""The ``pure_pursuit`` node: the PurePursuit core in the follower shell."""
 
 from __future__ import annotations
 
 import sys
 from typing import Any
 
-from agv_baselines.node import BaselineNode
 from agv_baselines.pure_pursuit import PurePursuit, PurePursuitConfig
 from agv_common.ros import node_main
+from agv_follower.node import FollowerNode
 
 __all__ = ['PurePursuitNode', 'main']
 
 
-class PurePursuitNode(BaselineNode):
+class PurePursuitNode(FollowerNode):
     """Line pose and sonar ranges in, ``cmd_vel`` out, at ``rate_hz`` on the node clock."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -19,14 +19,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from agv_baselines.base import BaselineController, CommonConfig, LinePose, Steer
 from agv_common.config import param
+from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer
 
 __all__ = ['Stanley', 'StanleyConfig', 'cross_track_error', 'stanley_steer_angle']
 
 
 @dataclasses.dataclass(frozen=True)
-class StanleyConfig(CommonConfig):
+class StanleyConfig(FollowerConfig):
     """Parameters of the ``stanley`` node (see config/stanley.yaml)."""
 
     gain_k: float = param(1.5, 'cross-track gain k [1/s]', 0.0, 50.0)
@@ -39,7 +39,7 @@ class StanleyConfig(CommonConfig):
     max_steer_rad: float = param(0.8, 'limit of the virtual steering angle [rad]', 0.05, 1.5)
 
 
-def cross_track_error(line: LinePose, front_offset_m: float) -> float:
+def cross_track_error(line: LineSample, front_offset_m: float) -> float:
     """Signed distance [m] from the virtual front point (d, 0) to the line; > 0: line left."""
     s, c = math.sin(line.angle_rad), math.cos(line.angle_rad)
     return -s * (line.x_m - front_offset_m) + c * line.y_m
@@ -55,12 +55,18 @@ def stanley_steer_angle(
     return max(-cfg.max_steer_rad, min(cfg.max_steer_rad, delta))
 
 
-class Stanley(BaselineController):
-    """The ``stanley`` core; error for the speed law = the front point's cross-track error."""
+class Stanley:
+    """The ``stanley`` steering law; its error (slows the cart) = the front point's offset."""
 
-    cfg: StanleyConfig
+    warn_counters: tuple[str, ...] = ()
 
-    def steer(self, line: LinePose, speed_mps: float) -> Steer:
+    def __init__(self, cfg: StanleyConfig) -> None:
+        self.cfg = cfg
+        self.counters: dict[str, int] = {}
+
+    def steer(
+        self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
+    ) -> Steer:
         e = cross_track_error(line, self.cfg.front_offset_m)
         # The line's yaw in base_link is the heading error; wrap it in case a tracker reports
         # the direction of travel backwards.

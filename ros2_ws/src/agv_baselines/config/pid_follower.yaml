@@ -1,5 +1,5 @@
 # Defaults of the pid_follower node; every key is a field of PidFollowerConfig (agv_baselines.pid_follower).
-# The keys shared with fuzzy_controller mean the same there (agv_baselines.base.CommonConfig).
+# The keys shared with fuzzy_controller mean the same there (agv_follower.config.FollowerConfig).
 pid_follower:
   ros__parameters:
     rate_hz: 20.0
@@ -17,9 +17,25 @@ pid_follower:
     blind_speed_mps: 0.42
     lost_timeout_s: 3.0
     stop_distance_m: 0.8
-    brake_decel_mps2: 0.9     # speed capped to stop before stop_distance_m from the nearest echo
-    # The names agv_sonar's sonar_driver.yaml publishes (left to right).
+    brake_decel_mps2: 0.9     # speed capped to stop stop_distance_m before an echo in the path
+    rate_filter_tau_s: 0.2
+    body_front_m: 1.2
+    body_half_width_m: 0.6
+    path_margin_m: 0.1
+    stop_wait_s: 2.0
+    back_off_mps: 0.2
+    back_off_clear_m: 0.5
+    back_off_max_m: 1.0
+    obstacle_near_m: 1.0
+    obstacle_far_m: 3.0
+    curve_angle_low_rad: 0.25
+    curve_angle_high_rad: 0.45
+    # The names and mounts agv_sonar's sonar_driver.yaml publishes (left to right).
     sonar_names: [left_corner, left_front, center_left, center_right, right_front, right_corner]
+    sonar_x_m: [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]
+    sonar_y_m: [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]
+    sonar_yaws_rad: [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]
+    sonar_fov_rad: 0.5236
     diagnostics_period_s: 1.0
     # steering law
     lookahead_m: 1.5

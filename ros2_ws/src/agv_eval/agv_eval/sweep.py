@@ -31,9 +31,12 @@ from agv_eval.course import Course
 from agv_eval.errors import EvalError
 from agv_eval.report import run_dir
 
-__all__ = ['RunSpec', 'run_files', 'sweep']
+__all__ = ['FILES_DIR', 'RunSpec', 'run_files', 'run_specs', 'sweep']
 
 _ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+
+
+FILES_DIR = '{files}'  # in an override value: the directory the spec's ``files`` are put in
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,19 @@ class RunSpec:
     controller: str
     seed: int
     duration_s: float  # the course's sim time [s]
+    label: str = ''  # a subdirectory of the output root for this run (a tuning candidate)
+    overrides: str = ''  # JSON {node name: {parameter: value}} on top of the params files
+    files: tuple[tuple[str, str], ...] = ()  # (name, text) written for the run ({files})
+
+    def extra(self, files_dir: str) -> dict[str, dict[str, Any]]:
+        over = json.loads(self.overrides) if self.overrides else {}
+        return {
+            node: {
+                k: (v.replace(FILES_DIR, files_dir) if isinstance(v, str) else v)
+                for k, v in params.items()
+            }
+            for node, params in over.items()
+        }
 
 
 def run_files(spec: RunSpec) -> dict[str, bytes]:
@@ -55,11 +71,18 @@ def run_files(spec: RunSpec) -> dict[str, bytes]:
     for k, v in _ENV.items():
         os.environ.setdefault(k, v)
     course = load_course(spec.course_file)
-    with lease_domain() as domain:
-        result = run_in_process(course, spec.controller, spec.seed, domain_id=domain)
     with tempfile.TemporaryDirectory(prefix='agv_run_') as tmp:
-        write_run(result, course, Path(tmp))
-        return {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
+        inputs = Path(tmp) / 'inputs'
+        inputs.mkdir()
+        for name, text in spec.files:
+            (inputs / name).write_text(text)
+        with lease_domain() as domain:
+            result = run_in_process(
+                course, spec.controller, spec.seed, domain_id=domain, extra=spec.extra(str(inputs))
+            )
+        out = Path(tmp) / 'out'
+        write_run(result, course, out)
+        return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
 
 
 def _ray() -> Any:
@@ -145,15 +168,12 @@ def sweep(
     are skipped with their reason. ``jobs``: runs at once (default: every CPU of the cluster).
     Where this process has initialised Ray already, that Ray is used (and ``ray_address`` is
     not); otherwise a local one is started, or ``ray_address`` joined, and left at the end."""
-    from tqdm import tqdm
-
     from agv_eval.registry import available
 
     seeds = list(seeds)
-    log = sys.stderr
     skipped = {c: why for c in controllers if (why := available(c))}
     for c, why in skipped.items():
-        print(f'sweep: skipping controller {c}: {why}', file=log)
+        print(f'sweep: skipping controller {c}: {why}', file=sys.stderr)
     specs = [
         RunSpec(co.name, str(co.path), c, s, co.duration_s)
         for co in courses
@@ -161,10 +181,37 @@ def sweep(
         if c not in skipped
         for s in seeds
     ]
+    return run_specs(
+        specs,
+        out_root,
+        jobs=jobs,
+        ray_address=ray_address,
+        reuse=reuse,
+        run_timeout_s=run_timeout_s,
+        progress=progress,
+    )
+
+
+def run_specs(
+    specs: list[RunSpec],
+    out_root: Path,
+    *,
+    jobs: int | None = None,
+    ray_address: str | None = None,
+    reuse: bool = False,
+    run_timeout_s: float | None = None,
+    progress: bool = True,
+    desc: str = 'sweep',
+) -> list[dict[str, Any]]:
+    """The runs ``specs`` on Ray, as ``sweep`` runs its own (the tuner's candidates come here
+    with their overrides and rule files); rows in the order of ``specs``."""
+    from tqdm import tqdm
+
+    log = sys.stderr
     rows: dict[RunSpec, dict[str, Any]] = {}
     todo = []
     for spec in specs:
-        mfile = run_dir(out_root, spec.course, spec.controller, spec.seed) / 'metrics.json'
+        mfile = _run_dir(out_root, spec) / 'metrics.json'
         if reuse and mfile.is_file():
             rows[spec] = json.loads(mfile.read_text())
         else:
@@ -173,13 +220,19 @@ def sweep(
         ray, started = _start_ray(jobs, ray_address)
         try:
             width = jobs or max(1, int(ray.cluster_resources().get('CPU', 1)))
-            bar = tqdm(total=len(todo), unit='run', desc='sweep', file=log, disable=not progress)
+            bar = tqdm(total=len(todo), unit='run', desc=desc, file=log, disable=not progress)
             with bar:
                 _drive(ray, todo, width, out_root, run_timeout_s, rows, bar)
         finally:
             if started:
                 ray.shutdown()
     return [rows[s] for s in specs]
+
+
+def _run_dir(out_root: Path, spec: RunSpec) -> Path:
+    return run_dir(
+        out_root / spec.label if spec.label else out_root, spec.course, spec.controller, spec.seed
+    )
 
 
 def _drive(
@@ -230,7 +283,7 @@ def _drive(
                 except ray.exceptions.RayError as err:  # the worker died
                     failed(spec, attempt, type(err).__name__)
                     continue
-                doc = _write(run_dir(out_root, spec.course, spec.controller, spec.seed), files)
+                doc = _write(_run_dir(out_root, spec), files)
                 rows[spec] = doc
                 m = doc['metrics']
                 bar.set_postfix_str(

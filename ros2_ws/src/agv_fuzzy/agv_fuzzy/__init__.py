@@ -6,7 +6,6 @@ from agv_fuzzy.engine import BatchResult, Engine, Evaluation
 from agv_fuzzy.errors import FisError, FuzzyError, InputError, RuleBaseError
 from agv_fuzzy.fis import dumps_fis, loads_fis
 from agv_fuzzy.rulebase import RuleBase, load_rulebase, loads_rulebase, save_rulebase
-from agv_fuzzy.supervisor import Situation, classify
 
 __all__ = [
     'BatchResult',
@@ -17,8 +16,6 @@ __all__ = [
     'InputError',
     'RuleBase',
     'RuleBaseError',
-    'Situation',
-    'classify',
     'dumps_fis',
     'load_rulebase',
     'loads_fis',

@@ -1,4 +1,5 @@
 # Defaults of the fuzzy_controller node; every key is a field of ControllerConfig (agv_fuzzy.controller).
+# The keys shared with the baselines mean the same there (agv_follower.config.FollowerConfig).
 fuzzy_controller:
   ros__parameters:
     rate_hz: 20.0
@@ -8,25 +9,41 @@ fuzzy_controller:
     max_yaw_rate_rps: 1.2
     track_m: 0.9
     max_accel_mps2: 1.0
-    lookahead_m: 1.0          # agv_eval courses: 1.5 weaves out of hairpins and 45-degree corners
+    max_lateral_accel_mps2: 1.0
+    error_speed_scale_m: 100.0  # the engines' speed output slows the cart off the line
+    brake_decel_mps2: 0.9
     rate_filter_tau_s: 0.2
     pose_timeout_s: 0.5
     sonar_timeout_s: 1.0
     lost_speed_fraction: 0.2
     blind_speed_mps: 0.42
     lost_timeout_s: 3.0
-    stop_distance_m: 0.5      # 0.8 froze the cart beside a barrel 0.6 m from its body (obstacle_curve)
-    ahead_distance_m: 2.5     # 3.0 took barrels outside a curve for obstacles ahead
-    side_distance_m: 1.5
-    hysteresis_m: 0.3
-    sharp_curve_angle_rad: 0.35   # the slow sharp-curve engine takes over earlier in corners
-    curve_hysteresis_rad: 0.1
-    center_half_angle_rad: 0.25
-    # The names and mounting yaws agv_sonar's sonar_driver.yaml publishes (left to right).
+    stop_distance_m: 0.5
+    body_front_m: 1.2
+    body_half_width_m: 0.6
+    path_margin_m: 0.1
+    stop_wait_s: 2.0
+    back_off_mps: 0.2
+    back_off_clear_m: 0.5
+    back_off_max_m: 1.0
+    # The supervisor's class memberships (the tuned design sets them: fuzzy_design.yaml).
+    obstacle_near_m: 1.0
+    obstacle_far_m: 3.0
+    curve_angle_low_rad: 0.5
+    curve_angle_high_rad: 0.7
+    # The names and mounts agv_sonar's sonar_driver.yaml publishes (left to right).
     sonar_names: [left_corner, left_front, center_left, center_right, right_front, right_corner]
+    sonar_x_m: [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]
+    sonar_y_m: [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]
     sonar_yaws_rad: [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]
+    sonar_fov_rad: 0.5236
+    diagnostics_period_s: 1.0
+    # steering law
+    lookahead_m: 1.5
+    max_shift_m: 0.7          # a body 0.6 m wide stays 0.2 m inside a 1.5 m lane
+    shift_hold_m: 2.9
+    shift_release_m: 1.0
     rules_dir: ''
     line_rules: line_following.rules.yaml
     curve_rules: sharp_curve.rules.yaml
     obstacle_rules: obstacle_avoidance.rules.yaml
-    diagnostics_period_s: 1.0

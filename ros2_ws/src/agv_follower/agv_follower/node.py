@@ -1,12 +1,12 @@
 """The ROS shell every line-following controller shares: the line, sonar/<name> and a timer in,
-cmd_vel out, with one set of topics, QoS, ``use_stamped``, stamps and diagnostics. The fuzzy
-controller and the baselines (agv_baselines) differ only in the core they put in it, so any of
-them replaces another in the graph without any other change.
+cmd_vel out, with one set of topics, QoS, ``use_stamped``, stamps and diagnostics. Controllers
+differ only in the steering law they put in it, so any of them replaces another in the graph
+without any other change.
 
 The line comes as ``line_input`` says: ``chord`` (default) takes ``line/points`` and hands the core
 the line through the nearest and farthest window points, as the paper's ISCAN measured it (on a
-curve or before a corner that line leans into the turn: the controllers were designed on it);
-``pose`` takes ``line/pose``, the tracker's fitted line at base_link.
+curve or before a corner that line leans into the turn), with the curvature of the circle through
+three of them; ``pose`` takes ``line/pose``, the tracker's fitted line at base_link.
 """
 
 from __future__ import annotations
@@ -23,25 +23,30 @@ from sensor_msgs.msg import Range
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, declare_config
-from agv_common.transforms import yaw_of, yaw_quaternion
+from agv_common.transforms import yaw_of
+from agv_follower.config import FollowerConfig
+from agv_follower.follower import Command, Follower, SteeringLaw
+from agv_follower.perception import LineSample, chord_sample
 
-__all__ = ['CmdVelNode', 'chord_pose']
+__all__ = ['FollowerNode']
 
 
-class CmdVelNode(Node):
-    """A controller core wired to topics. The core has ``on_pose``, ``on_range``, ``step``,
-    ``counters``, ``situation``, ``transitions`` and ``blind``; its config ``use_stamped``,
-    ``rate_hz``, ``sonar_names``, ``blind_speed_mps`` and ``diagnostics_period_s``."""
+class FollowerNode(Node):
+    """A steering law in the follower core, wired to topics."""
 
-    diagnostics_name = 'controller'
+    diagnostics_name = 'supervisor'
 
     def __init__(
-        self, name: str, config_cls: type, make_core: Callable[[Any], Any], **kwargs: Any
+        self,
+        name: str,
+        config_cls: type[FollowerConfig],
+        make_law: Callable[[Any], SteeringLaw],
+        **kwargs: Any,
     ) -> None:
         super().__init__(name, **kwargs)
         self.cfg = declare_config(self, config_cls)
-        self.core = make_core(self.cfg)
-        self.last: Any = None  # the last Command
+        self.core = Follower(self.cfg, make_law(self.cfg))
+        self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
         msg_type = TwistStamped if self.cfg.use_stamped else Twist
         self._pub = self.create_publisher(msg_type, 'cmd_vel', 10)
@@ -69,18 +74,16 @@ class CmdVelNode(Node):
         s = header.stamp.sec + header.stamp.nanosec * 1e-9
         return s if s > 0.0 else self._now_s()
 
-    def pose_args(self, msg: PoseStamped) -> tuple[float, ...]:
-        """What the core's ``on_pose`` takes: distance [m], angle [rad], stamp [s]."""
-        return msg.pose.position.y, yaw_of(msg.pose.orientation), self._stamp_s(msg.header)
-
     def _on_pose(self, msg: PoseStamped) -> None:
-        self.core.on_pose(*self.pose_args(msg))
+        p = msg.pose.position
+        yaw = yaw_of(msg.pose.orientation)
+        self.core.on_line(LineSample(p.x, p.y, yaw, math.nan, self._stamp_s(msg.header)))
 
     def _on_points(self, msg: PolygonStamped) -> None:
-        pose = chord_pose(msg)
-        if pose is None:
-            return
-        self.core.on_pose(*self.pose_args(pose))
+        pts = [(q.x, q.y) for q in msg.polygon.points]
+        sample = chord_sample(pts, self._stamp_s(msg.header))
+        if sample is not None:  # a NaN reaches the core, which counts and drops it
+            self.core.on_line(sample)
 
     def _on_range(self, name: str, msg: Range) -> None:
         self.core.on_range(name, msg.range, self._stamp_s(msg.header))
@@ -103,28 +106,25 @@ class CmdVelNode(Node):
         else:
             self._pub.publish(twist)
 
-    def warn(self, counters: dict[str, int]) -> bool:
-        """Whether the counters alone make the status a warning (cores may add theirs)."""
-        return False
-
-    def extra_values(self) -> dict[str, Any]:
-        return {}
-
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
-        c = self.core.counters
-        sit = self.core.situation.value if self.core.situation else 'starting'
+        core = self.core
+        c = core.counters
+        sit = core.situation.value if core.situation else 'starting'
         level = DiagnosticsPublisher.OK
-        blind = self.core.blind
-        if sit in ('emergency_stop', 'stopped', 'vision_lost') or blind or self.warn(c):
+        warn = any(c.get(k) for k in core.law.warn_counters)
+        if sit in ('emergency_stop', 'backing_off', 'stopped', 'vision_lost') or core.blind or warn:
             level = DiagnosticsPublisher.WARN
         message = sit
-        if blind:
+        if core.blind:
             message += f'; sonar stale or silent: speed capped at {self.cfg.blind_speed_mps:g} m/s'
         times = sorted(self.step_times_s)
+        m = core.memberships
         values: dict[str, Any] = {
             'situation': sit,
-            'sonar_blind': blind,
-            'transitions': self.core.transitions,
+            'sonar_blind': core.blind,
+            'transitions': core.transitions,
+            'membership_obstacle': round(m.obstacle, 3),
+            'membership_curve': round(m.curve, 3),
             **c,
         }
         if times:
@@ -132,26 +132,6 @@ class CmdVelNode(Node):
         if self.last is not None:
             values['speed_mps'] = round(self.last.speed_mps, 3)
             values['yaw_rate_rps'] = round(self.last.yaw_rate_rps, 3)
-        values.update(self.extra_values())
+        if core.last_steer is not None:
+            values['error_m'] = round(core.last_steer.error_m, 3)
         return [(self.diagnostics_name, level, message, values)]
-
-
-def chord_pose(msg: PolygonStamped) -> PoseStamped | None:
-    """The line through the first and last point of ``msg`` as a line/pose: position the foot of
-    the perpendicular from base_link, yaw its direction (None for fewer than two distinct
-    points; a NaN reaches the core, which counts and drops it)."""
-    pts = msg.polygon.points
-    if len(pts) < 2:
-        return None
-    x0, y0, x1, y1 = pts[0].x, pts[0].y, pts[-1].x, pts[-1].y
-    length = math.hypot(x1 - x0, y1 - y0)
-    if not length > 1e-6:
-        return None
-    dx, dy = (x1 - x0) / length, (y1 - y0) / length
-    dist = -x0 * dy + y0 * dx  # near . n, n = (-dy, dx)
-    out = PoseStamped()
-    out.header = msg.header
-    out.pose.position.x, out.pose.position.y = -dist * dy, dist * dx
-    q = out.pose.orientation
-    q.x, q.y, q.z, q.w = yaw_quaternion(math.atan2(dy, dx))
-    return out
