@@ -101,7 +101,7 @@ def test_perception_counts_bad_input_and_judges_freshness() -> None:
 
 
 def test_echoes_are_points_in_base_link_and_only_those_ahead_in_the_path_close_it() -> None:
-    p = Perception(FollowerConfig())
+    p = Perception(FollowerConfig(contact_stop_m=0.25))
     for n in FollowerConfig().sonar_names:
         p.on_range(n, math.inf, 0.0)
     assert p.observe(0.0).echoes == () and not p.observe(0.0).blind
@@ -112,6 +112,9 @@ def test_echoes_are_points_in_base_link_and_only_those_ahead_in_the_path_close_i
     assert (by['center_left'].x_m, by['center_left'].y_m) == pytest.approx((3.2, 0.12))
     assert seen.nearest_m == pytest.approx(0.3)
     assert seen.path_gap_m == pytest.approx(2.0)  # the corner echo is not in the path
+    p.on_range('left_corner', 0.2, 0.0)  # nearer than contact_stop_m: in the path wherever it is
+    assert p.observe(0.0).path_gap_m == pytest.approx(0.2)
+    p.on_range('left_corner', 0.3, 0.0)
     # The right-hand centre sonar hears nothing within its cone: the left one's echo cannot lie
     # on the right part of its arc.
     arc = seen.arc(by['center_left'])

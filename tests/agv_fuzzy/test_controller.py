@@ -119,6 +119,15 @@ def test_an_echo_right_of_the_line_shifts_the_followed_line_left_and_the_shift_h
     assert law.shift_m < 0.0
 
 
+def test_an_echo_beside_the_way_the_cart_heads_asks_for_nothing() -> None:
+    law = _law()
+    # 1.3 m right of the cart (beyond body_half_width_m + obstacle_corridor_m), though the line
+    # bends toward it: a barrel beyond a corner.
+    line = LineSample(0.0, 0.0, -0.6, -0.3, 0.0)
+    law.steer(line, _percept(_echo(3.0, -1.3)), Memberships(1.0, 0.0), 1.0, 0.05)
+    assert law.shift_m == 0.0
+
+
 def test_a_shift_that_cannot_be_made_is_not_asked_for() -> None:
     law = _law()
     # Dead on the line: a pass needs half the body plus the clearance, over max_shift_m.

@@ -222,7 +222,10 @@ def test_batch_of_many_rows_equals_row_by_row() -> None:
 
 
 def test_both_centroid_paths_are_exercised_by_these_tests() -> None:
-    # Tabulated path: at most two sets overlap (the shipped partitions); dense path: gaussians.
+    # Tabulated path: at most two sets overlap (the shipped path-curvature partition); dense
+    # path: the shipped speed sets, which the tuner may move over each other, and gaussians.
     line = Engine(load_rulebase(CONFIG / 'line_following.rules.yaml'))
-    assert all(o.grid_sets is not None for o in line._outputs)
+    by_name = {o.var.name: o for o in line._outputs}
+    assert by_name['path_curvature'].grid_sets is not None
+    assert by_name['speed'].grid_sets is None
     assert Engine(_small('centroid'))._outputs[0].grid_sets is None

@@ -66,6 +66,14 @@ class FollowerConfig:
     stop_distance_m: float = param(
         0.8, 'an echo in the path nearer than this to the body front stops the cart [m]', 0.0, 5.0
     )
+    contact_stop_m: float = param(
+        0.8,
+        'an echo of any sonar nearer than this stops the cart too, in the path or not: a law that '
+        'does not steer round obstacles would sweep its body into one beside a curve, which the '
+        'front sonars no longer see once it is alongside [m]',
+        0.0,
+        5.0,
+    )
     body_front_m: float = param(1.2, 'body front ahead of base_link [m]', 0.0, 5.0)
     body_half_width_m: float = param(0.6, 'half the body width [m]', 0.05, 3.0)
     path_margin_m: float = param(

@@ -57,6 +57,7 @@ class Percept(NamedTuple):
     echoes: tuple[Echo, ...]
     nearest_m: float  # nearest fresh echo of any sonar [m], inf for none
     path_gap_m: float  # gap from the body front to the nearest echo in the path [m], inf
+    # (any echo nearer than contact_stop_m counts as in the path)
     blind: bool  # some sonar is stale or silent (none heard yet counts)
     # Where along its beam's arc an echo's obstacle may be: the points no other sonar
     # contradicts (inside another beam, nearer than its echo, it would have been heard there).
@@ -216,6 +217,8 @@ class Perception:
             nearest = min(nearest, e.range_m)
             if e.x_m > 0.0 and abs(e.y_m) <= half:
                 gap = min(gap, max(0.0, e.x_m - cfg.body_front_m))
+            if e.range_m < cfg.contact_stop_m:  # about to touch, wherever it is
+                gap = min(gap, e.range_m)
         if blind:
             self.counters['stale_sonar_steps'] += 1
         heard = {n: r for n, (r, t) in self._ranges.items() if now_s - t <= cfg.sonar_timeout_s}

@@ -11,7 +11,8 @@ curve class leaves. A law weighs its engines' outputs by them.
 
 Only safety is crisp, and it wins whatever a law says, in this order:
 
-``EMERGENCY_STOP``  an echo in the path nearer than ``stop_distance_m`` to the body front: stop
+``EMERGENCY_STOP``  an echo in the path nearer than ``stop_distance_m`` to the body front, or
+                    any echo nearer than ``contact_stop_m``: stop
 ``BACKING_OFF``     stopped for ``stop_wait_s`` and still blocked: reverse at ``back_off_mps``
                     until the path is clear to ``stop_distance_m + back_off_clear_m`` (or after
                     ``back_off_max_m``), then wait for the path to clear and drive on

@@ -7,13 +7,14 @@ supervisor (agv_follower) grades the classes instead of switching between them, 
 weighs the engines by those grades:
 
 - path curvature and speed = (1 - curve) x line_following + curve x sharp_curve;
-- each fresh echo, at the middle of the part of its beam's arc that no other sonar rules out,
-  measured from the line (its ``side``) and from the body front (``ahead``), asks the obstacle
-  engine for a ``shift`` of the followed line and a speed (weighed in by the obstacle
-  membership). The largest shift asked that is feasible (within ``max_shift_m``) wins. The sonars
-  do not see beside the body, so a shift holds until the cart has gone ``shift_hold_m`` past
-  where its obstacle was last seen, then is let go within ``shift_release_m``; a shift the other
-  way (the next barrel of a chicane) takes over at once.
+- each fresh echo within ``obstacle_corridor_m`` of the body's sides (one farther out is beside
+  the way the cart heads, whatever the line does beyond a corner), at the middle of the part of
+  its beam's arc that no other sonar rules out, measured from the line (its ``side``) and from
+  the body front (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and
+  a speed (weighed in by the obstacle membership). The largest shift asked that is feasible
+  (within ``max_shift_m``) wins. The sonars do not see beside the body, so a shift holds until
+  the cart has gone ``shift_hold_m`` past where its obstacle was last seen, then is let go within
+  ``shift_release_m``; a shift the other way (the next barrel of a chicane) takes over at once.
 
 The engines answer a path curvature, so the yaw rate is speed x curvature and the path does not
 change when the shared speed law (agv_follower.speed) slows the cart. Nothing raises at run
@@ -46,6 +47,13 @@ class ControllerConfig(FollowerConfig):
     )
     max_shift_m: float = param(
         0.7, 'the followed line is shifted at most this far for an obstacle [m]', 0.0, 3.0
+    )
+    obstacle_corridor_m: float = param(
+        0.6,
+        'echoes farther than this beside the body (in base_link) ask for no shift: the cart is '
+        'heading past them [m]',
+        0.0,
+        5.0,
     )
     shift_hold_m: float = param(
         2.9,
@@ -168,6 +176,7 @@ class FuzzyLaw:
         c, s = math.cos(line.angle_rad), math.sin(line.angle_rad)
         k = line.curvature_1pm if math.isfinite(line.curvature_1pm) else 0.0
         best, best_ahead, frac, fired = 0.0, 0.0, 1.0, True
+        reach = cfg.body_half_width_m + cfg.obstacle_corridor_m
         rows = []
         for e in p.echoes:
             # Where along its arc the obstacle is, the sonars cannot tell: the middle of the
@@ -175,6 +184,8 @@ class FuzzyLaw:
             arc = p.arc(e)
             ex = sum(q[0] for q in arc) / len(arc)
             ey = sum(q[1] for q in arc) / len(arc)
+            if abs(ey) > reach:
+                continue  # beside the way the cart heads: it passes whatever the line does
             dx, dy = ex - line.x_m, ey - line.y_m
             along = dx * c + dy * s
             side = -dx * s + dy * c - 0.5 * k * along * along  # from the arc, + = left of it

@@ -19,6 +19,7 @@ fuzzy_controller:
     blind_speed_mps: 0.42
     lost_timeout_s: 3.0
     stop_distance_m: 0.5
+    contact_stop_m: 0.15      # the sonars' minimum range: it steers round what it passes
     body_front_m: 1.2
     body_half_width_m: 0.6
     path_margin_m: 0.1
@@ -40,6 +41,7 @@ fuzzy_controller:
     diagnostics_period_s: 1.0
     # steering law
     lookahead_m: 1.5
+    obstacle_corridor_m: 0.6  # echoes farther beside the body ask for no shift
     max_shift_m: 0.7          # a body 0.6 m wide stays 0.2 m inside a 1.5 m lane
     shift_hold_m: 2.9
     shift_release_m: 1.0
