@@ -189,7 +189,7 @@ class Perception:
                     break
             else:
                 out.append((px, py))
-        return tuple(out) or ((e.x_m, e.y_m),)
+        return tuple(out) or _on_axis(e)
 
     def observe(self, now_s: float) -> Percept:
         cfg = self.cfg

@@ -26,7 +26,6 @@ half, else ``SHARP_CURVE`` or ``LINE_CLEAR``, whichever membership is larger.
 from __future__ import annotations
 
 import enum
-import math
 from typing import NamedTuple
 
 from agv_follower.config import FollowerConfig
@@ -63,9 +62,7 @@ def ramp(x: float, zero_at: float, one_at: float) -> float:
 
 def memberships(p: Percept, cfg: FollowerConfig) -> Memberships:
     angle = abs(p.line.angle_rad) if p.line is not None else 0.0
-    obstacle = ramp(p.nearest_m, cfg.obstacle_far_m, cfg.obstacle_near_m)
-    if math.isinf(p.nearest_m):
-        obstacle = 0.0
+    obstacle = ramp(p.nearest_m, cfg.obstacle_far_m, cfg.obstacle_near_m)  # no echo (inf): 0
     return Memberships(obstacle, ramp(angle, cfg.curve_angle_low_rad, cfg.curve_angle_high_rad))
 
 
