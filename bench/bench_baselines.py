@@ -17,7 +17,7 @@ for pkg in ('agv_common', 'agv_follower', 'agv_sonar', 'agv_fuzzy', 'agv_sim', '
     p = str(ROOT / 'ros2_ws/src' / pkg)
     if p not in sys.path:
         sys.path.insert(0, p)
-sys.path.insert(0, str(ROOT / 'tests/agv_baselines'))
+sys.path.insert(0, str(ROOT / 'ros2_ws/src/agv_baselines/test'))
 
 from baselines_sim import curve_line, drive  # noqa: E402
 

@@ -13,15 +13,15 @@ from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / 'tests')] + [str(p) for p in (ROOT / 'ros2_ws' / 'src').iterdir()]
+sys.path[:0] = [str(p) for p in (ROOT / 'ros2_ws' / 'src').iterdir()]
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from figures import Figure  # noqa: E402
 from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rosgraph import ros_graph  # noqa: E402
 
+from agv_common.testing import ros_graph  # noqa: E402
 from agv_motion.galil_servo_node import GalilServoNode  # noqa: E402
 from agv_motion.servo import GalilServo, ServoConfig  # noqa: E402
 from agv_sim.cart_sim_node import CartSimNode  # noqa: E402

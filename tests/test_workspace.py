@@ -14,7 +14,8 @@ import pytest
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
-from rosgraph import ros_graph
+
+from agv_common.testing import ros_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -168,3 +169,23 @@ def test_nodes_started_with_ros2_run_drive_the_cart_across_processes(
             p.send_signal(signal.SIGINT)
         codes = [p.wait(timeout=15) for p in procs]
     assert codes == [0] * len(procs), [p.stderr.read() if p.stderr else '' for p in procs]
+
+
+def test_colcon_test_runs_a_packages_own_tests(install: Path) -> None:
+    """Each package's tests live in its test/ directory, where `colcon test` finds them."""
+    for pkg in EXPECTED:
+        assert list((ROOT / 'ros2_ws' / 'src' / pkg / 'test').glob('test_*.py')), pkg
+    base = install.parent
+    colcon = shutil.which('colcon', path=str(VENV_BIN)) or 'colcon'
+    r = _run(
+        install,
+        f'{colcon} --log-base {base}/log test --base-paths {ROOT}/ros2_ws/src '
+        f'--build-base {base}/build --install-base {install} --packages-select agv_follower '
+        '--event-handlers console_cohesion- summary-',
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    result = _run(install, f'{colcon} test-result --test-result-base {base}/build')
+    summary = result.stdout.split('Summary: ')[-1]
+    assert int(summary.split(' tests')[0]) >= 10, result.stdout
+    assert ' 0 errors, 0 failures' in summary, result.stdout

@@ -16,6 +16,7 @@ setup(
         ('share/' + package_name + '/config/courses', glob('config/courses/*.yaml')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='AGV stack maintainers',
     maintainer_email='agv-stack@example.org',

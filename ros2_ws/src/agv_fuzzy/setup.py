@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='AGV stack maintainers',
     maintainer_email='agv-stack@example.org',

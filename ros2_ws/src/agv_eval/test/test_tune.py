@@ -1,0 +1,124 @@
+"""scripts/tune: the cost, candidates as sweep runs with their own rule files, and a real (tiny)
+CMA-ES run on Ray that checkpoints, resumes and validates on courses it never trained on."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from agv_eval.sweep import FILES_DIR, RunSpec
+from agv_eval.tune import main, run_cost
+from agv_fuzzy.design import load_design, rulebase_texts
+
+SHIPPED = Path(__file__).resolve().parents[2] / 'agv_fuzzy/config/fuzzy_design.yaml'
+SHORT = {
+    'start': {'x': 0.0, 'y': 0.0, 'yaw_deg': 0.0},
+    'line': {'segments': [{'straight': 2.0}, {'arc': {'radius': 6.0, 'angle_deg': 25}}]},
+    'speed_limit_mps': 1.5,
+    'duration_s': 6.0,
+    'success': {'end_tolerance_m': 1.0},
+}
+
+
+def _doc(**m: object) -> dict:
+    base = {
+        'success': True,
+        'rms_cross_track_m': 0.1,
+        'max_cross_track_m': 0.2,
+        'completion_time_s': 10.0,
+        'line_length_m': 10.0,
+        'min_clearance_m': math.nan,
+        'cmd_yaw_accel_rms_rps2': 0.0,
+    }
+    return {'metrics': {**base, **m}}
+
+
+def test_the_cost_weighs_failure_most_then_error_time_clearance_and_jerk() -> None:
+    ok = run_cost(_doc())
+    assert ok == pytest.approx(30 * 0.1 + 10 * 0.2 + 0.5 * 1.0)
+    assert run_cost(_doc(success=False)) == pytest.approx(ok + 100.0)
+    assert run_cost(_doc(min_clearance_m=0.1)) == pytest.approx(ok + 50.0 * 0.2)
+    assert run_cost(_doc(min_clearance_m=0.5)) == pytest.approx(ok)
+    assert run_cost(_doc(cmd_yaw_accel_rms_rps2=2.0)) == pytest.approx(ok + 0.1)
+    assert run_cost({'course': 'x', 'error': 'crashed'}) == 1000.0
+
+
+def test_a_runs_overrides_point_at_its_own_files() -> None:
+    over = json.dumps({'fuzzy_controller': {'rules_dir': FILES_DIR, 'lookahead_m': 1.2}})
+    spec = RunSpec('c', '/c.yaml', 'fuzzy', 0, 5.0, 'gen00/cand00', over, (('a.yaml', 'x'),))
+    assert spec.extra('/tmp/in') == {
+        'fuzzy_controller': {'rules_dir': '/tmp/in', 'lookahead_m': 1.2}
+    }
+    assert RunSpec('c', '/c.yaml', 'fuzzy', 0, 5.0).extra('/x') == {}
+    hash(spec)  # specs key the sweep's results
+
+
+@pytest.mark.slow
+def test_a_tiny_tuning_run_checkpoints_resumes_and_validates(tmp_path: Path) -> None:
+    train = tmp_path / 'train_bend.yaml'
+    train.write_text(yaml.safe_dump({**SHORT, 'name': 'train_bend'}))
+    val = tmp_path / 'val_bend.yaml'
+    val.write_text(
+        yaml.safe_dump(
+            {
+                **SHORT,
+                'name': 'val_bend',
+                'line': {
+                    'segments': [{'straight': 2.0}, {'arc': {'radius': 6.0, 'angle_deg': -25}}]
+                },
+            }
+        )
+    )
+    out = tmp_path / 'tune'
+    args = [
+        '--train',
+        str(train),
+        '--seeds',
+        '0',
+        '--validate',
+        str(val),
+        '--validation-seeds',
+        '1',
+        '--popsize',
+        '2',
+        '--jobs',
+        '2',
+        '--out',
+        str(out),
+    ]
+    assert main([*args, '--generations', '1']) == 0
+    history = json.loads((out / 'history.json').read_text())
+    assert len(history) == 1 and len(history[0]['costs']) == 2
+    assert all(c < 100.0 for c in history[0]['costs'])  # both candidates complete the bend
+    # The starting (shipped) design is one of the first generation's candidates.
+    shipped = load_design(SHIPPED).values
+    assert any(
+        all(math.isclose(d[k], v, abs_tol=1e-6) for k, v in shipped.items())
+        for d in history[0]['designs']
+    )
+    best = load_design(out / 'best' / 'fuzzy_design.yaml')
+    for name, text in rulebase_texts(best).items():
+        assert (out / 'best' / name).read_text() == text
+    assert (out / 'cost.png').read_bytes()[:4] == b'\x89PNG'
+    assert (out / 'state.pkl').is_file()
+    assert '| tuned | val_bend | 1 |' in (out / 'validation.md').read_text()
+    val_doc = json.loads((out / 'validation.json').read_text())
+    assert set(val_doc) == {'start', 'tuned'}
+    # Each candidate's runs used its own rule files (under runs/genGG/candCC/).
+    assert len(list((out / 'runs').glob('gen00/cand*/train_bend/fuzzy/seed0/metrics.json'))) == 2
+    assert main([*args, '--generations', '2', '--resume']) == 0
+    assert len(json.loads((out / 'history.json').read_text())) == 2
+
+
+def test_validation_must_not_reuse_a_training_course_and_seed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    c = tmp_path / 'same.yaml'
+    c.write_text(yaml.safe_dump({**SHORT, 'name': 'same'}))
+    args = ['--train', str(c), '--validate', str(c), '--seeds', '0', '--validation-seeds', '0']
+    assert main([*args, '--out', str(tmp_path / 'o')]) == 2
+    assert 'never trains on' in capsys.readouterr().err

@@ -1,0 +1,186 @@
+"""The fuzzy steering law in the follower core, driven with explicit times: signs, top speed,
+curvature, the blend, obstacle shifts, and the rule files it is made of."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from agv_common.errors import ConfigError
+from agv_follower import Follower, LineSample, Memberships, Percept, Situation
+from agv_follower.perception import Echo
+from agv_fuzzy.controller import ControllerConfig, FuzzyLaw, load_engines, lookahead_offset
+from agv_fuzzy.design import BOUNDS, Design, load_design, rulebase_texts, set_params
+from agv_fuzzy.errors import RuleBaseError
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+NAMES = ControllerConfig().sonar_names
+ENGINES = load_engines(ControllerConfig())
+
+
+def _follower(**kw: Any) -> Follower:
+    cfg = dataclasses.replace(ControllerConfig(), **kw)
+    return Follower(cfg, FuzzyLaw(cfg, *ENGINES))
+
+
+def _drive(f: Follower, t0: float, t1: float, distance: float, ranges: dict | None = None) -> Any:
+    cmd = None
+    for i in range(round((t1 - t0) / 0.05)):
+        t = t0 + i * 0.05
+        f.on_pose(distance, 0.0, t)
+        for n in NAMES:
+            f.on_range(n, (ranges or {}).get(n, math.inf), t)
+        cmd = f.step(t)
+    return cmd
+
+
+def _law() -> FuzzyLaw:
+    return FuzzyLaw(ControllerConfig(), *ENGINES)
+
+
+def _percept(*echoes: Echo) -> Percept:
+    return Percept(None, 0.0, 0.0, echoes, math.inf, math.inf, False)
+
+
+ON_LINE = LineSample(0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_line_to_the_left_turns_left_and_a_straight_reaches_top_speed() -> None:
+    left = _drive(_follower(), 0.0, 3.0, 0.3)
+    right = _drive(_follower(), 0.0, 3.0, -0.3)
+    centred = _drive(_follower(), 0.0, 3.0, 0.0)
+    assert left.situation is Situation.LINE_CLEAR
+    assert left.yaw_rate_rps > 0.1
+    assert right.yaw_rate_rps == pytest.approx(-left.yaw_rate_rps, abs=1e-9)
+    assert abs(centred.yaw_rate_rps) < 1e-9
+    assert centred.speed_mps == pytest.approx(2.2)  # top speed on a straight
+    assert centred.speed_mps > left.speed_mps > 0.5  # off the line: slower
+
+
+def test_the_error_is_the_lines_offset_at_the_lookahead() -> None:
+    assert lookahead_offset(LineSample(0.0, 0.5, 0.0, math.nan, 0.0), 0.0, 1.5) == 0.5
+    assert lookahead_offset(LineSample(0.0, 0.5, 0.0, math.nan, 0.0), 0.3, 1.5) == 0.8
+    a = 0.2  # a line through base_link at angle a: its point 1.5 m away
+    assert lookahead_offset(LineSample(0.0, 0.0, a, math.nan, 0.0), 0.0, 1.5) == pytest.approx(
+        1.5 * math.sin(a)
+    )
+    far = LineSample(0.0, 3.0, 0.0, math.nan, 0.0)  # beyond the look-ahead: the nearest point
+    assert lookahead_offset(far, 0.0, 1.5) == pytest.approx(3.0)
+
+
+def test_the_curvature_input_is_measured_or_from_the_angle_rate() -> None:
+    law = _law()
+    p = _percept()._replace(angle_rate_rps=0.1)
+    m = Memberships(0.0, 0.0)
+    bent = law.steer(ON_LINE._replace(curvature_1pm=0.1), p, m, 1.0, 0.05)
+    assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 1.0) == pytest.approx(0.1)
+    assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 0.1) == 0.0  # too slow
+    assert bent.is_curvature and bent.value >= 0.0
+
+
+def test_the_curve_membership_blends_in_the_sharp_curve_engine() -> None:
+    line = LineSample(0.0, 0.1, 0.6, math.nan, 0.0)
+    p = _percept()
+    alone = _law().steer(line, p, Memberships(0.0, 0.0), 1.0, 0.05)
+    curve = _law().steer(line, p, Memberships(0.0, 1.0), 1.0, 0.05)
+    half = _law().steer(line, p, Memberships(0.0, 0.5), 1.0, 0.05)
+    assert half.value == pytest.approx((alone.value + curve.value) / 2)
+    assert half.speed_fraction == pytest.approx((alone.speed_fraction + curve.speed_fraction) / 2)
+    assert curve.speed_fraction < alone.speed_fraction  # the sharp-curve engine is slower
+
+
+def _echo(x: float, y: float) -> Echo:
+    return Echo('center_right', math.hypot(x - 1.2, y), x, y)
+
+
+def test_an_echo_right_of_the_line_shifts_the_followed_line_left_and_the_shift_holds() -> None:
+    law = _law()
+    m = Memberships(1.0, 0.0)
+    # A barrel surface 0.6 m right of the line, 1 m ahead of the body front.
+    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
+    assert law.shift_m == pytest.approx(0.6 - 0.6 + Design()['clearance_m'], abs=0.05)
+    assert s.value > 0.0  # steer left, away from it
+    assert s.speed_fraction < 1.0
+    held = law.shift_m
+    for _ in range(40):  # 2 m at 1 m/s: inside shift_hold_m (+ its 1 m ahead)
+        law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
+    assert law.shift_m == held
+    for _ in range(60):  # then let go over shift_release_m
+        law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
+    assert law.shift_m == 0.0
+    # The next barrel on the other side takes over at once.
+    law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
+    law.steer(ON_LINE, _percept(_echo(2.2, 0.6)), m, 1.0, 0.05)
+    assert law.shift_m < 0.0
+
+
+def test_an_echo_beside_the_way_the_cart_heads_asks_for_nothing() -> None:
+    law = _law()
+    # 1.3 m right of the cart (beyond body_half_width_m + obstacle_corridor_m), though the line
+    # bends toward it: a barrel beyond a corner.
+    line = LineSample(0.0, 0.0, -0.6, -0.3, 0.0)
+    law.steer(line, _percept(_echo(3.0, -1.3)), Memberships(1.0, 0.0), 1.0, 0.05)
+    assert law.shift_m == 0.0
+
+
+def test_a_shift_that_cannot_be_made_is_not_asked_for() -> None:
+    law = _law()
+    # Dead on the line: a pass needs half the body plus the clearance, over max_shift_m.
+    law.steer(ON_LINE, _percept(_echo(2.2, 0.0)), Memberships(1.0, 0.0), 1.0, 0.05)
+    assert law.shift_m == 0.0
+
+
+def test_a_barrel_in_the_path_stops_the_cart_at_the_stop_distance() -> None:
+    f = _follower(max_accel_mps2=10.0)
+    _drive(f, 0.0, 1.0, 0.0)
+    cmd = _drive(f, 1.0, 1.5, 0.0, {'center_left': 0.4, 'center_right': 0.4})
+    assert cmd.situation is Situation.EMERGENCY_STOP and cmd.speed_mps == 0.0
+
+
+def test_rule_bases_with_other_inputs_are_refused() -> None:
+    cfg = ControllerConfig(line_rules=str(CONFIG / 'obstacle_avoidance.rules.yaml'))
+    with pytest.raises(RuleBaseError, match="gives the inputs \\['error', 'curvature'\\]"):
+        load_engines(cfg)
+
+
+def test_the_params_file_sets_every_field_and_the_design_it_was_made_from() -> None:
+    ours = yaml.safe_load((CONFIG / 'fuzzy_controller.yaml').read_text())
+    params = ours['fuzzy_controller']['ros__parameters']
+    assert set(params) == {f.name for f in dataclasses.fields(ControllerConfig)}
+    design = load_design(CONFIG / 'fuzzy_design.yaml')
+    for k, v in design.node_params().items():
+        assert params[k] == pytest.approx(v)
+    for name, text in rulebase_texts(design).items():  # the shipped rule files are its output
+        assert (CONFIG / name).read_text() == text
+
+
+def test_design_values_are_clamped_to_their_bounds_and_unknown_names_refused(
+    tmp_path: Path,
+) -> None:
+    # Inside, not on, the bounds: CMA-ES moves a start on a bound inward.
+    assert all(lo < d < hi for d, lo, hi in BOUNDS.values())
+    d = Design({'lookahead_m': 99.0})
+    assert d['lookahead_m'] == BOUNDS['lookahead_m'][2]
+    with pytest.raises(ValueError, match='unknown design parameters'):
+        Design({'lookahed_m': 1.0})
+    bad = tmp_path / 'd.yaml'
+    bad.write_text('design: {lookahead_m: fast}\n')
+    with pytest.raises(ConfigError, match='must be numbers'):
+        load_design(bad)
+    bad.write_text('[1, 2')
+    with pytest.raises(ConfigError, match='cannot read'):
+        load_design(bad)
+
+
+def test_set_params_rewrites_values_and_keeps_comments(tmp_path: Path) -> None:
+    f = tmp_path / 'p.yaml'
+    f.write_text('n:\n  ros__parameters:\n    lookahead_m: 1.5   # why\n    other: 2\n')
+    set_params(f, {'lookahead_m': 1.25})
+    assert f.read_text().splitlines()[2] == '    lookahead_m: 1.25   # why'
+    with pytest.raises(ValueError, match="'missing'"):
+        set_params(f, {'missing': 1.0})

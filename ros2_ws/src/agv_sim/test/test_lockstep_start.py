@@ -1,0 +1,44 @@
+"""cart_sim in lockstep: it starts when every participant's publisher is matched with its
+subscription and, while it waits for an answer, repeats /clock so a late subscriber learns the
+time it has to answer."""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Empty
+
+from agv_common.testing import ros_graph
+from agv_sim.cart_sim_node import CartSimNode
+
+
+def test_lockstep_waits_for_the_graph_then_repeats_clock_until_answered() -> None:
+    with ros_graph() as g:
+        sim = g.add(
+            CartSimNode(
+                context=g.context,
+                parameter_overrides=[
+                    Parameter('lockstep_topics', value=['answer std_msgs/msg/Empty 0.02']),
+                    Parameter('lockstep_timeout_s', value=60.0),
+                ],
+            )
+        )
+        probe = g.node('probe')
+        clocks: list[float] = []
+        probe.create_subscription(
+            Clock, '/clock', lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10
+        )
+        t_end = time.monotonic() + 0.5  # nobody publishes `answer` yet: no step may happen
+        g.spin_until(lambda: time.monotonic() > t_end, 5.0)
+        assert sim.sim.time_s == 0.0 and not clocks
+        answer = probe.create_publisher(Empty, 'answer', 10)
+        assert g.spin_until(lambda: sim.sim.time_s > 0.0, 10.0)  # connected: it starts at once
+        assert sim._gate_subs[0].get_publisher_count() == 1  # matched, so no answer is lost
+        assert time.monotonic() - t_end < 5.0
+        # Answered t = 0 by starting; due again at 0.02 s, which nobody answers: /clock repeats.
+        assert g.spin_until(lambda: clocks.count(sim.sim.time_s) >= 3, 5.0)
+        waiting_at = sim.sim.time_s
+        answer.publish(Empty())
+        assert g.spin_until(lambda: sim.sim.time_s > waiting_at, 5.0)
