@@ -27,10 +27,12 @@ __all__ = ['Pid', 'PidFollower', 'PidFollowerConfig']
 class PidFollowerConfig(FollowerConfig):
     """Parameters of the ``pid_follower`` node (see config/pid_follower.yaml)."""
 
-    lookahead_m: float = param(1.5, 'error = distance + lookahead * angle [m]', 0.0, 10.0)
-    kp_rps_per_m: float = param(0.8, 'proportional gain [rad/s per m]', 0.0, 50.0)
-    ki_rps_per_m_s: float = param(0.05, 'integral gain [rad/s per m s]', 0.0, 50.0)
-    kd_rps_per_mps: float = param(0.3, 'derivative gain [rad/s per m/s]', 0.0, 50.0)
+    lookahead_m: float = param(
+        1.5, 'error = distance + lookahead * angle [m]', 0.0, 10.0, live=True
+    )
+    kp_rps_per_m: float = param(0.8, 'proportional gain [rad/s per m]', 0.0, 50.0, live=True)
+    ki_rps_per_m_s: float = param(0.05, 'integral gain [rad/s per m s]', 0.0, 50.0, live=True)
+    kd_rps_per_mps: float = param(0.3, 'derivative gain [rad/s per m/s]', 0.0, 50.0, live=True)
     derivative_tau_s: float = param(0.2, 'low-pass time constant of d(error)/dt [s]', 0.0, 5.0)
     integral_limit_m_s: float = param(2.0, 'clamp of the integral of the error [m s]', 0.0, 100.0)
 
@@ -100,6 +102,16 @@ class PidFollower:
             integral_limit=cfg.integral_limit_m_s,
             max_gap_s=cfg.pose_timeout_s,
         )
+
+    def reconfigure(self, cfg: PidFollowerConfig) -> None:
+        """New gains from the next sample on; the integral and the filtered rate are kept."""
+        self.cfg = cfg
+        self.pid.kp, self.pid.ki, self.pid.kd = (
+            cfg.kp_rps_per_m,
+            cfg.ki_rps_per_m_s,
+            cfg.kd_rps_per_mps,
+        )
+        self.pid.limit = cfg.max_yaw_rate_rps
 
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float

@@ -21,9 +21,9 @@ __all__ = ['PurePursuit', 'PurePursuitConfig', 'pursuit_curvature']
 class PurePursuitConfig(FollowerConfig):
     """Parameters of the ``pure_pursuit`` node (see config/pure_pursuit.yaml)."""
 
-    lookahead_m: float = param(1.5, 'lookahead distance L at standstill [m]', 0.1, 20.0)
+    lookahead_m: float = param(1.5, 'lookahead distance L at standstill [m]', 0.1, 20.0, live=True)
     lookahead_time_s: float = param(
-        0.0, 'L grows with speed: L = lookahead_m + lookahead_time_s * v [s]', 0.0, 10.0
+        0.0, 'L grows with speed: L = lookahead_m + lookahead_time_s * v [s]', 0.0, 10.0, live=True
     )
 
 
@@ -41,6 +41,9 @@ class PurePursuit:
     def __init__(self, cfg: PurePursuitConfig) -> None:
         self.cfg = cfg
         self.counters: dict[str, int] = {}
+
+    def reconfigure(self, cfg: PurePursuitConfig) -> None:
+        self.cfg = cfg
 
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float

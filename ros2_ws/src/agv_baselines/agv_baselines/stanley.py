@@ -29,9 +29,13 @@ __all__ = ['Stanley', 'StanleyConfig', 'cross_track_error', 'stanley_steer_angle
 class StanleyConfig(FollowerConfig):
     """Parameters of the ``stanley`` node (see config/stanley.yaml)."""
 
-    gain_k: float = param(1.5, 'cross-track gain k [1/s]', 0.0, 50.0)
+    gain_k: float = param(1.5, 'cross-track gain k [1/s]', 0.0, 50.0, live=True)
     softening_mps: float = param(
-        0.5, 'k_soft in atan(k e / (k_soft + v)): finite gain at standstill [m/s]', 0.01, 10.0
+        0.5,
+        'k_soft in atan(k e / (k_soft + v)): finite gain at standstill [m/s]',
+        0.01,
+        10.0,
+        live=True,
     )
     front_offset_m: float = param(
         1.0, 'virtual front axle ahead of base_link: the reference point [m]', 0.05, 5.0
@@ -63,6 +67,9 @@ class Stanley:
     def __init__(self, cfg: StanleyConfig) -> None:
         self.cfg = cfg
         self.counters: dict[str, int] = {}
+
+    def reconfigure(self, cfg: StanleyConfig) -> None:
+        self.cfg = cfg
 
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float

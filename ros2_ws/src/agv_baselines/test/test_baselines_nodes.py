@@ -155,3 +155,36 @@ def test_node_refuses_a_parameter_out_of_range_and_inconsistent_timeouts() -> No
                 context=g.context,
                 parameter_overrides=_params('pure_pursuit', lost_timeout_s=0.1),
             )
+
+
+def test_live_parameters_apply_while_driving_and_bad_values_are_refused_with_a_reason() -> None:
+    with ros_graph() as g:
+        ctl = g.add(
+            PidFollowerNode(
+                context=g.context, parameter_overrides=_params('pid_follower', max_accel_mps2=5.0)
+            )
+        )
+        p = _Probe(g, ctl.cfg.sonar_names, stamped=ctl.cfg.use_stamped)
+        assert g.spin_until(lambda: bool(p.cmds) and p.last().linear.x > 2.0)
+        ok = ctl.set_parameters(
+            [Parameter('top_speed_mps', value=1.0), Parameter('kp_rps_per_m', value=2.0)]
+        )
+        assert all(r.successful for r in ok)
+        assert ctl.core.cfg.top_speed_mps == 1.0 and ctl.core.law.pid.kp == 2.0
+        n = len(p.cmds)
+        assert g.spin_until(lambda: len(p.cmds) > n + 5)
+        assert max(c.linear.x for c in map(_twist, p.cmds[n + 1 :])) <= 1.0
+        assert ctl.core.situation.value == 'line_clear'  # it drove on, slower
+        refused = {
+            'top_speed_mps': ctl.set_parameters([Parameter('top_speed_mps', value=5.0)])[0],
+            'rate_hz': ctl.set_parameters([Parameter('rate_hz', value=10.0)])[0],
+            'kd_rps_per_mps': ctl.set_parameters([Parameter('kd_rps_per_mps', value=math.nan)])[0],
+        }
+        assert not any(r.successful for r in refused.values())
+        assert 'read-only' in refused['rate_hz'].reason, refused['rate_hz'].reason
+        assert 'out of range' in refused['kd_rps_per_mps'].reason
+        assert ctl.core.cfg.top_speed_mps == 1.0 and ctl.cfg.rate_hz == 20.0
+
+
+def _twist(c: Any) -> Twist:
+    return c.twist if isinstance(c, TwistStamped) else c

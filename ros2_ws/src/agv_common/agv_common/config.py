@@ -14,7 +14,7 @@ from typing import Any, TypeVar
 
 from agv_common.errors import ConfigError
 
-__all__ = ['ParamSpec', 'check_keys', 'param', 'spec_of', 'validate']
+__all__ = ['ParamSpec', 'check_keys', 'param', 'replace_dotted', 'spec_of', 'validate']
 
 T = TypeVar('T')
 
@@ -26,7 +26,7 @@ class ParamSpec:
     description: str
     lo: float | None = None
     hi: float | None = None
-    read_only: bool = False
+    live: bool = False  # a running node applies a change; every other parameter is read-only
 
 
 def param(
@@ -35,10 +35,15 @@ def param(
     lo: float | None = None,
     hi: float | None = None,
     *,
-    read_only: bool = False,
+    live: bool = False,
 ) -> Any:
-    """A dataclass field with a default, a description (with its unit) and an inclusive range."""
-    meta = {'param': ParamSpec(description, lo, hi, read_only)}
+    """A dataclass field with a default, a description (with its unit) and an inclusive range.
+
+    ``live`` marks what a running node takes from ``set_parameters`` (its node applies the new
+    record in an on-set callback); every other parameter is declared read-only, so a change that
+    would be ignored is refused instead.
+    """
+    meta = {'param': ParamSpec(description, lo, hi, live)}
     if isinstance(default, list | dict):
         return dataclasses.field(default_factory=lambda: type(default)(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -67,6 +72,26 @@ def validate(cfg: T) -> T:
                 )
                 raise ConfigError(msg)
     return cfg
+
+
+def replace_dotted(cfg: T, values: dict[str, Any]) -> T:
+    """``cfg`` with the fields named by dotted parameter names (``servo.kp``) replaced, nested
+    records included, then validated; ConfigError for a name that is no field."""
+    own: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    names = {f.name for f in dataclasses.fields(cfg)}  # type: ignore[arg-type]
+    for name, value in values.items():
+        head, _, rest = name.partition('.')
+        if head not in names:
+            msg = f'{type(cfg).__name__} has no parameter {name!r}'
+            raise ConfigError(msg)
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            own[head] = list(value) if isinstance(value, list | tuple) else value
+    for head, sub in nested.items():
+        own[head] = replace_dotted(getattr(cfg, head), sub)
+    return validate(dataclasses.replace(cfg, **own))  # type: ignore[type-var]
 
 
 def check_keys(d: Any, allowed: set[str], where: str) -> dict[str, Any]:

@@ -20,11 +20,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from agv_common.config import spec_of, validate
+from agv_common.config import replace_dotted, spec_of, validate
 from agv_common.errors import ConfigError
 
 __all__ = [
     'DiagnosticsPublisher',
+    'accept_live_changes',
     'check_parameters',
     'declare_config',
     'make_executor',
@@ -49,9 +50,7 @@ _BIG = 2**62
 
 def _descriptor(f: dataclasses.Field[Any], ptype: Parameter.Type) -> ParameterDescriptor:
     spec = spec_of(f)
-    d = ParameterDescriptor(
-        description=spec.description, type=ptype.value, read_only=spec.read_only
-    )
+    d = ParameterDescriptor(description=spec.description, type=ptype.value, read_only=not spec.live)
     if spec.lo is None and spec.hi is None:
         return d
     if ptype in (Parameter.Type.DOUBLE, Parameter.Type.DOUBLE_ARRAY):
@@ -117,6 +116,34 @@ def declare_config(node: Node, cls: type[C], prefix: str = '') -> C:
             value = float(value)
         values[f.name] = list(value) if isinstance(value, list | tuple) else value
     return validate(cls(**values))
+
+
+def accept_live_changes(
+    node: Node, current: Callable[[], C], apply: Callable[[C], None], prefix: str = ''
+) -> None:
+    """Apply ``set_parameters`` on the node's live parameters (``param(live=True)``) while it runs.
+
+    rclpy has already refused read-only names, wrong types and values outside the declared
+    ranges; here the changed record is built from ``current()``, validated (finite, in range, and
+    whatever the record's own checks say) and handed to ``apply``, which may refuse it by raising
+    ConfigError. A refusal leaves every value as it was and tells the caller why.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        mine = {p.name[len(prefix) :]: p.value for p in params if p.name.startswith(prefix)}
+        if not mine:
+            return SetParametersResult(successful=True)
+        try:
+            apply(replace_dotted(current(), mine))
+        except ConfigError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        node.get_logger().info(
+            'parameters changed: ' + ', '.join(f'{k}={v!r}' for k, v in mine.items())
+        )
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
 
 
 def params_from_yaml(path: str | os.PathLike[str], node_name: str) -> list[Parameter]:

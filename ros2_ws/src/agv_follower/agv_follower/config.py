@@ -23,20 +23,25 @@ class FollowerConfig:
         "(line/points; the paper's ISCAN output, with its look-ahead), curvature through three "
         "of them; 'pose': line/pose, the fitted line at base_link (no curvature)",
     )
-    top_speed_mps: float = param(2.2, 'forward speed at speed fraction 1 [m/s]', 0.1, 2.2)
-    max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0)
+    top_speed_mps: float = param(
+        2.2, 'forward speed at speed fraction 1 [m/s]', 0.1, 2.2, live=True
+    )
+    max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0, live=True)
     track_m: float = param(
         0.9, 'wheel separation; caps speed so no wheel exceeds top [m]', 0.1, 3.0
     )
-    max_accel_mps2: float = param(1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0)
+    max_accel_mps2: float = param(
+        1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0, live=True
+    )
     max_lateral_accel_mps2: float = param(
-        1.0, 'speed * yaw rate limit: slows the cart in curves [m/s^2]', 0.05, 20.0
+        1.0, 'speed * yaw rate limit: slows the cart in curves [m/s^2]', 0.05, 20.0, live=True
     )
     error_speed_scale_m: float = param(
         1.0,
         'speed = top * fraction / (1 + |error| / this): slows the cart when off the line [m]',
         0.01,
         100.0,
+        live=True,
     )
     brake_decel_mps2: float = param(
         0.9,

@@ -34,6 +34,10 @@ class SteeringLaw(Protocol):
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
     ) -> Steer: ...
 
+    def reconfigure(self, cfg: FollowerConfig) -> None:
+        """Take a record whose live parameters changed (the node validated it)."""
+        ...
+
 
 class Command(NamedTuple):
     speed_mps: float
@@ -58,6 +62,12 @@ class Follower:
         self.transitions = 0
         self.steps = 0
         self.blind = True  # some sonar is stale or silent (no range yet counts)
+
+    def reconfigure(self, cfg: FollowerConfig) -> None:
+        """Live parameters (speed limits, the law's gains) from the next step on; state is kept,
+        so a change made while driving neither stops the cart nor forgets the line."""
+        self.cfg = self.recovery.cfg = cfg
+        self.law.reconfigure(cfg)
 
     def on_line(self, sample: LineSample) -> bool:
         return self.perception.on_line(sample)

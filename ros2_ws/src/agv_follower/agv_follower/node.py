@@ -22,7 +22,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
 from agv_common.errors import ConfigError
-from agv_common.ros import DiagnosticsPublisher, declare_config
+from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config
 from agv_common.transforms import yaw_of
 from agv_follower.config import FollowerConfig
 from agv_follower.follower import Command, Follower, SteeringLaw
@@ -46,6 +46,7 @@ class FollowerNode(Node):
         super().__init__(name, **kwargs)
         self.cfg = declare_config(self, config_cls)
         self.core = Follower(self.cfg, make_law(self.cfg))
+        accept_live_changes(self, lambda: self.cfg, self._reconfigure)
         self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
         msg_type = TwistStamped if self.cfg.use_stamped else Twist
@@ -66,6 +67,10 @@ class FollowerNode(Node):
             )
         self.create_timer(1.0 / self.cfg.rate_hz, self._step)
         self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
+
+    def _reconfigure(self, cfg: FollowerConfig) -> None:
+        self.core.reconfigure(cfg)
+        self.cfg = cfg
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

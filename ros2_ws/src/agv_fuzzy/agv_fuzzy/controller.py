@@ -43,10 +43,18 @@ class ControllerConfig(FollowerConfig):
     """Parameters of the ``fuzzy_controller`` node (see config/fuzzy_controller.yaml)."""
 
     lookahead_m: float = param(
-        1.5, 'error = the lateral offset of the line this far ahead of base_link [m]', 0.1, 10.0
+        1.5,
+        'error = the lateral offset of the line this far ahead of base_link [m]',
+        0.1,
+        10.0,
+        live=True,
     )
     max_shift_m: float = param(
-        0.7, 'the followed line is shifted at most this far for an obstacle [m]', 0.0, 3.0
+        0.7,
+        'the followed line is shifted at most this far for an obstacle [m]',
+        0.0,
+        3.0,
+        live=True,
     )
     obstacle_corridor_m: float = param(
         0.6,
@@ -145,6 +153,10 @@ class FuzzyLaw:
         self._release_at_m = 0.0  # travel at which the held shift's obstacle is behind the body
         self._yaw = 0.0  # the last yaw rate this law asked for (curvature from the angle rate)
         self.counters = {'no_fire': 0, 'engine_errors': 0}
+
+    def reconfigure(self, cfg: ControllerConfig) -> None:
+        """The look-ahead and shift limit from the next step on (the rule bases are read once)."""
+        self.cfg = cfg
 
     def _run(self, engine: Engine, inputs: dict[str, float], outs: tuple[str, str]) -> tuple:
         try:

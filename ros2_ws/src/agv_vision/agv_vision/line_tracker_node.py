@@ -33,7 +33,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
 from agv_common.errors import ConfigError
-from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config, node_main
 from agv_common.transforms import Pose2D, wrap_angle, yaw_of, yaw_quaternion
 from agv_vision.calibration import load_calibration
 from agv_vision.errors import CalibrationError, ImageError
@@ -89,6 +89,7 @@ class LineTrackerNode(Node):
                 self.tracker = LineTracker(self.cfg, self.calibration, self.calibration.image_size)
             except ValueError as err:
                 raise ConfigError(str(err)) from None
+        accept_live_changes(self, lambda: self.cfg, self._reconfigure)
         self.counts: Counter[str] = Counter()
         self.last_drop = ''
         self.lost_run = 0
@@ -115,6 +116,12 @@ class LineTrackerNode(Node):
         )
         self.diagnostics = DiagnosticsPublisher(self, self._collect, 1.0)
         self.get_logger().info(f'calibration {path}: {self.calibration.summary()}')
+
+    def _reconfigure(self, cfg: TrackerConfig) -> None:
+        """Detection thresholds from the next frame on (the window layout is fixed at start)."""
+        self.cfg = cfg
+        if self.tracker is not None:
+            self.tracker.cfg = cfg
 
     def _tracker_for(self, width: int, height: int) -> LineTracker:
         if self.tracker is not None and self.tracker.size == (width, height):

@@ -88,20 +88,24 @@ class TrackerConfig:
     style: str = param('bright', "'bright' line on dark ground or 'dark' on light")
     line_width_m: float = param(0.076, 'painted line width [m]', 0.005, 1.0)
     min_contrast: float = param(
-        12.0, 'line vs local ground, at least (below: no line) [grey]', 1.0, 255.0
+        12.0, 'line vs local ground, at least (below: no line) [grey]', 1.0, 255.0, live=True
     )
     contrast_fraction: float = param(
-        0.25, "threshold, as a share of the window's peak contrast [1]", 0.05, 0.95
+        0.25, "threshold, as a share of the window's peak contrast [1]", 0.05, 0.95, live=True
     )
-    min_area_px: int = param(20, 'smallest blob taken for the line [px]', 1, 1000000)
+    min_area_px: int = param(20, 'smallest blob taken for the line [px]', 1, 1000000, live=True)
     min_height_fraction: float = param(
-        0.75, 'share of the window height a blob spans to be the line, searching [1]', 0.0, 1.0
+        0.75,
+        'share of the window height a blob spans to be the line, searching [1]',
+        0.0,
+        1.0,
+        live=True,
     )
     gated_height_fraction: float = param(
-        0.2, 'the same where a prediction places the line (ends of dashes) [1]', 0.0, 1.0
+        0.2, 'the same where a prediction places the line (ends of dashes) [1]', 0.0, 1.0, live=True
     )
     min_width_ratio: float = param(
-        0.5, "narrowest blob, as a share of the line's width at its row [1]", 0.05, 1.0
+        0.5, "narrowest blob, as a share of the line's width at its row [1]", 0.05, 1.0, live=True
     )
     max_width_ratio: float = param(
         1.8, "widest blob, as a multiple of the line's width at its row [1]", 1.0, 20.0

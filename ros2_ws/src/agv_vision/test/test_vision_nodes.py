@@ -186,3 +186,16 @@ def test_a_missing_or_broken_calibration_stops_the_node_at_start_up(tmp_path) ->
                 context=g.context,
                 parameter_overrides=[Parameter('world', value=str(tmp_path / 'no.world.yaml'))],
             )
+
+
+def test_detection_thresholds_change_live_and_the_window_layout_is_read_only() -> None:
+    with ros_graph() as g:
+        trk = g.add(LineTrackerNode(context=g.context, parameter_overrides=SIM_TIME))
+        assert trk.tracker is not None
+        ok = trk.set_parameters([Parameter('min_contrast', value=20.0)])[0]
+        assert ok.successful and trk.tracker.cfg.min_contrast == 20.0
+        fixed = trk.set_parameters([Parameter('window_width_px', value=200)])[0]
+        assert not fixed.successful and 'read-only' in fixed.reason
+        bad = trk.set_parameters([Parameter('contrast_fraction', value=2.0)])[0]
+        assert not bad.successful and 'out of range' in bad.reason
+        assert trk.tracker.cfg.contrast_fraction == 0.25 and trk.cfg.window_width_px == 160
