@@ -14,6 +14,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -239,13 +240,26 @@ def _alive(pid: int) -> bool:
     return state != 'Z'
 
 
+def _popen_as_a_foreground_command(argv: list[str], **kw: Any) -> subprocess.Popen[str]:
+    """``Popen`` with SIGINT at its default in the child, as an interactive shell starts a
+    command that Ctrl-C is to reach. A child inherits an ignored SIGINT (and Python then never
+    raises KeyboardInterrupt), and pytest started as a background job of a shell without job
+    control (``scripts/test > log &``) has SIGINT ignored. A handled signal is back at its
+    default after exec, so pytest handles SIGINT while it starts the child."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen(argv, **kw)
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 @pytest.mark.slow
 def test_ctrl_c_cancels_the_sweep_and_leaves_no_process_behind(courses, tmp_path) -> None:
     long = _long(tmp_path)
     argv = [sys.executable, '-m', 'agv_eval.cli', 'report', '--courses', str(long)]
     argv += ['--controllers', 'fuzzy', 'pure_pursuit', '--seeds', '1', '--out', str(tmp_path)]
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
-    proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, text=True)
+    proc = _popen_as_a_foreground_command(argv, env=env, stderr=subprocess.PIPE, text=True)
     seen: set[int] = set()
     deadline = time.monotonic() + 90.0
     while time.monotonic() < deadline:
@@ -259,7 +273,18 @@ def test_ctrl_c_cancels_the_sweep_and_leaves_no_process_behind(courses, tmp_path
     time.sleep(1.0)
     seen |= _descendants(proc.pid)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60.0)
+    try:
+        _, err = proc.communicate(timeout=60.0)
+    finally:
+        # SIGINT unanswered: stop the sweep rather than leave it busy for half an hour (on
+        # SIGTERM, Ray's handler exits the driver, which cancels the runs and stops its Ray).
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
     assert proc.returncode == 130, err
     assert 'interrupted' in err
     deadline = time.monotonic() + 20.0
