@@ -18,7 +18,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from figures import Figure  # noqa: E402
-from geometry_msgs.msg import Twist  # noqa: E402
+from geometry_msgs.msg import TwistStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from agv_common.testing import ros_graph  # noqa: E402
@@ -41,9 +41,9 @@ def _rtf(pace: float, lockstep: bool = False) -> tuple[float, float, int]:
         url = Parameter('servo.url', value=f'socket://127.0.0.1:{sim.port}')
         servo = g.add(GalilServoNode(context=g.context, parameter_overrides=[url, *st]))
         probe = g.node('probe', parameter_overrides=st)
-        pub = probe.create_publisher(Twist, 'cmd_vel', 10)
-        cmd = Twist()
-        cmd.linear.x, cmd.angular.z = 1.0, 0.1
+        pub = probe.create_publisher(TwistStamped, 'cmd_vel', 10)
+        cmd = TwistStamped()
+        cmd.twist.linear.x, cmd.twist.angular.z = 1.0, 0.1
         probe.create_timer(0.05, lambda: pub.publish(cmd))
         odom = []
         probe.create_subscription(type(servo.odom_pub.msg_type()), 'odom', odom.append, 10)

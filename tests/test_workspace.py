@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 
@@ -149,13 +149,14 @@ def test_nodes_started_with_ros2_run_drive_the_cart_across_processes(
         )
         with ros_graph() as g:
             probe = g.node('probe', parameter_overrides=[Parameter('use_sim_time', value=True)])
-            pub = probe.create_publisher(Twist, 'cmd_vel', 10)
+            pub = probe.create_publisher(TwistStamped, 'cmd_vel', 10)  # galil_servo.yaml's type
             odom: list[Odometry] = []
             truth: list[Odometry] = []
             probe.create_subscription(Odometry, 'odom', odom.append, 10)
             probe.create_subscription(Odometry, 'sim/ground_truth', truth.append, 10)
-            cmd = Twist()
-            cmd.linear.x = 0.8
+            cmd = TwistStamped()
+            cmd.header.frame_id = 'base_link'
+            cmd.twist.linear.x = 0.8
             probe.create_timer(0.1, lambda: pub.publish(cmd))
             assert g.spin_until(
                 lambda: bool(truth) and truth[-1].pose.pose.position.x > 1.0, timeout_s=60.0

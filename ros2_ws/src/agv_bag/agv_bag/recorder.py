@@ -44,7 +44,6 @@ KNOWN_TYPES = {
     'camera/image_raw': 'sensor_msgs/msg/Image',
     'line/pose': 'geometry_msgs/msg/PoseStamped',
     'line/points': 'geometry_msgs/msg/PolygonStamped',
-    'cmd_vel': 'geometry_msgs/msg/Twist',
     'odom': 'nav_msgs/msg/Odometry',
     'sim/ground_truth': 'nav_msgs/msg/Odometry',
     '/clock': 'rosgraph_msgs/msg/Clock',

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -223,7 +223,7 @@ class _Lockstep:
             },
         }
         self.cmds: list[Any] = []
-        node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(m), 10)
+        node.create_subscription(TwistStamped, 'cmd_vel', lambda m: self.cmds.append(m), 10)
         assert g.spin_until(
             lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values()), 10.0
         )
@@ -307,7 +307,7 @@ def test_fuzzy_bag_replayed_in_lockstep_reproduces_cmd_vel_exactly(tmp_path: Pat
         recorded_cmds = step.cmds
     stored = [decode(r.data, r.msgtype) for r in read_bag(bag, ['cmd_vel'])]
     assert stored == recorded_cmds and len(stored) >= ticks // 2 - 1
-    assert len({(c.linear.x, c.angular.z) for c in stored}) > 3  # the commands change along the run
+    assert len({(c.twist.linear.x, c.twist.angular.z) for c in stored}) > 3  # the commands change along the run
 
     with ros_graph() as g:
         ctl = _fuzzy(g)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from rclpy.context import Context
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -63,9 +63,9 @@ def _record_and_replay(tmp_path: Path, domain: int) -> None:
         node.create_subscription(Clock, '/clock', on_clock, 100)
         for topic, sink in (('cmd_vel', live), ('recorded/cmd_vel', recorded)):
             node.create_subscription(
-                Twist,
+                TwistStamped,
                 topic,
-                lambda m, s=sink: s.append((now[0], m.linear.x, m.angular.z)),
+                lambda m, s=sink: s.append((now[0], m.twist.linear.x, m.twist.angular.z)),
                 100,
             )
         executor = rclpy.executors.SingleThreadedExecutor(context=ctx)

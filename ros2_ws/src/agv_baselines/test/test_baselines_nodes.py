@@ -28,7 +28,7 @@ CONFIG = 'ros2_ws/src/agv_baselines/config'
 class _Probe:
     """Drives sim time (/clock, 50 ms per tick) and publishes a scripted line pose and ranges."""
 
-    def __init__(self, g: Any, names: list[str], stamped: bool = False) -> None:
+    def __init__(self, g: Any, names: list[str], stamped: bool = True) -> None:
         self.node = g.node('probe')
         self.now_ns = 1_000_000_000
         self.distance: float | None = 0.0
@@ -116,20 +116,27 @@ def test_node_steers_toward_the_line_stops_for_obstacles_and_handles_vision_loss
         assert p.sim_s - lost_at >= 1.0  # not before lost_timeout_s of sim time
 
 
-def test_node_publishes_twist_stamped_and_counts_nan_in_diagnostics() -> None:
+@pytest.mark.parametrize('stamped', [True, False])
+def test_node_publishes_twist_stamped_or_twist_and_counts_nan_in_diagnostics(
+    stamped: bool,
+) -> None:
     with ros_graph() as g:
         ctl = g.add(
             PidFollowerNode(
                 context=g.context,
                 parameter_overrides=_params(
-                    'pid_follower', use_stamped=True, diagnostics_period_s=0.2
+                    'pid_follower', use_stamped=stamped, diagnostics_period_s=0.2
                 ),
             )
         )
-        p = _Probe(g, ctl.cfg.sonar_names, stamped=True)
+        p = _Probe(g, ctl.cfg.sonar_names, stamped=stamped)
         p.distance = 0.3
         assert g.spin_until(lambda: bool(p.cmds) and p.last().angular.z > 0.05)
-        assert p.cmds[-1].header.frame_id == 'base_link'
+        if stamped:
+            assert p.cmds[-1].header.frame_id == 'base_link'
+            assert p.cmds[-1].header.stamp.sec > 0
+        else:
+            assert isinstance(p.cmds[-1], Twist)
         p.distance = math.nan
         assert g.spin_until(lambda: ctl.core.counters['nan_pose'] >= 3)
 

@@ -14,11 +14,20 @@ from typing import Any
 
 import yaml
 
+from agv_common.cmd_vel import TYPE_NAMES
 from agv_eval.course import Course
 from agv_eval.registry import ControllerSpec, params_file
 from agv_sonar.layout import NAMES as SONAR_NAMES
 
-__all__ = ['CAMERA_PERIOD_S', 'NodeLaunch', 'cli_overrides', 'controller_period_s', 'plan_graph']
+__all__ = [
+    'CAMERA_PERIOD_S',
+    'NodeLaunch',
+    'cli_overrides',
+    'controller_param',
+    'controller_period_s',
+    'plan_graph',
+    'stamped_of',
+]
 
 CAMERA_PERIOD_S = 1.0 / 30.0  # camera_sim rate [s]
 ODOM_PERIOD_S = 0.02  # galil_servo feedback rate [s]
@@ -40,12 +49,20 @@ class NodeLaunch:
         return params_file(self.package, self.executable)
 
 
+def controller_param(spec: ControllerSpec, name: str, default: Any) -> Any:
+    """A parameter of the controller as its params file sets it (``default`` if it does not)."""
+    try:
+        doc = yaml.safe_load(params_file(spec.package, spec.executable).read_text()) or {}
+        return doc[spec.node_name]['ros__parameters'].get(name, default)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return default
+
+
 def controller_period_s(spec: ControllerSpec) -> float:
     """The controller's cmd_vel period from its params file's ``rate_hz`` (20 Hz if absent)."""
     try:
-        doc = yaml.safe_load(params_file(spec.package, spec.executable).read_text()) or {}
-        rate = float(doc[spec.node_name]['ros__parameters'].get('rate_hz', 20.0))
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError):
+        rate = float(controller_param(spec, 'rate_hz', 20.0))
+    except (TypeError, ValueError):
         rate = 20.0
     return 1.0 / rate if rate > 0.0 else 0.05
 
@@ -59,15 +76,22 @@ def plan_graph(
     sonar_port: int = 0,
     galil_port_file: str = '',
     real_time_factor: float = 0.0,
+    stamped: bool | None = None,
 ) -> list[NodeLaunch]:
-    """The nodes of a closed-loop run, cart_sim first. Ports not known yet are 0 / filled later."""
+    """The nodes of a closed-loop run, cart_sim first. Ports not known yet are 0 / filled later.
+
+    ``stamped`` is the cmd_vel type (None: what the controller's params file says, TwistStamped
+    if it says nothing); the controller, galil_servo and cart_sim's lockstep all get it, and the
+    caller gives it to the run logger (``use_stamped`` in the controller's overrides)."""
+    if stamped is None:
+        stamped = bool(controller_param(spec, 'use_stamped', True))
     world = str(course.path)
     nz = course.noise
     st = {'use_sim_time': True}
     lock = (
         [
             f'odom nav_msgs/msg/Odometry {ODOM_PERIOD_S}',
-            f'cmd_vel geometry_msgs/msg/Twist {controller_period_s(spec):.9g}',
+            f'cmd_vel {TYPE_NAMES[stamped]} {controller_period_s(spec):.9g}',
             f'camera/image_raw sensor_msgs/msg/Image {CAMERA_PERIOD_S:.9g}',
         ]
         if lockstep
@@ -135,13 +159,13 @@ def plan_graph(
             spec.package,
             spec.executable,
             spec.node_class,
-            {**st, spec.speed_param: course.speed_limit_mps},
+            {**st, spec.speed_param: course.speed_limit_mps, 'use_stamped': stamped},
         ),
         NodeLaunch(
             'agv_motion',
             'galil_servo',
             'agv_motion.galil_servo_node:GalilServoNode',
-            {**st, 'servo.url': 'socket://127.0.0.1:0'},
+            {**st, 'servo.url': 'socket://127.0.0.1:0', 'use_stamped': stamped},
         ),
     ]
 
@@ -153,3 +177,8 @@ def cli_overrides(overrides: dict[str, Any]) -> list[str]:
     for k, v in overrides.items():
         out += ['-p', f'{k}:={json.dumps(v)}']
     return out
+
+
+def stamped_of(plan: list[NodeLaunch]) -> bool:
+    """The cmd_vel type a plan chose (its galil_servo's ``use_stamped``)."""
+    return bool(next(n for n in plan if n.executable == 'galil_servo').overrides['use_stamped'])

@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
+from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
@@ -47,6 +48,7 @@ class RunLoggerConfig:
     exit_when_done: bool = param(True, 'Shut the process down once the log is written')
     left_joint: str = param('left_wheel_joint', 'joint_states name of the left wheel')
     right_joint: str = param('right_wheel_joint', 'joint_states name of the right wheel')
+    use_stamped: bool = param(True, 'cmd_vel is geometry_msgs/TwistStamped; false: Twist')
 
 
 class RunLoggerNode(Node):
@@ -74,7 +76,7 @@ class RunLoggerNode(Node):
         self._unchecked: list[tuple[float, float, float]] = []  # (t, x, y) not yet projected
         self._check_every_s = min(0.5, self.cfg.linger_s / 2.0)
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 50)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 50)
+        subscribe_cmd_vel(self, self.cfg.use_stamped, self._on_cmd, 50)
         self.create_subscription(JointState, 'joint_states', self._on_joints, 50)
         self.create_subscription(PoseStamped, 'line/pose', self._on_line, 50)
 

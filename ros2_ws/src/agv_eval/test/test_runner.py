@@ -69,6 +69,20 @@ def test_lockstep_runs_with_the_same_course_controller_and_seed_give_the_same_me
     np.testing.assert_array_equal(a.log.cmd, b.log.cmd)
 
 
+def test_a_twist_graph_drives_as_the_default_twist_stamped_one(two_runs, course):
+    """cmd_vel's type reaches every consumer (galil_servo, the run logger, cart_sim's lockstep)
+    from the controller's ``use_stamped``: the run with plain Twist is the same run."""
+    twist = run_in_process(
+        course,
+        'fuzzy',
+        seed=3,
+        wall_timeout_s=120.0,
+        extra={'fuzzy_controller': {'use_stamped': False}},
+    )
+    assert twist.metrics == two_runs[0].metrics
+    np.testing.assert_array_equal(twist.log.cmd, two_runs[0].log.cmd)
+
+
 def test_write_run_writes_metrics_and_the_three_plots(two_runs, course, tmp_path: Path):
     out = tmp_path / 'run'
     write_run(two_runs[0], course, out)

@@ -16,7 +16,9 @@ class FollowerConfig:
     subclasses it and adds its steering law's parameters."""
 
     rate_hz: float = param(20.0, 'control loop rate on the node clock [Hz]', 1.0, 200.0)
-    use_stamped: bool = param(False, 'publish geometry_msgs/TwistStamped instead of Twist')
+    use_stamped: bool = param(
+        True, 'publish geometry_msgs/TwistStamped (stamp, base_link); false: Twist'
+    )
     line_input: str = param(
         'chord',
         "'chord': distance and angle of the line through the nearest and farthest window points "

@@ -16,11 +16,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from geometry_msgs.msg import PolygonStamped, PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PolygonStamped, PoseStamped
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
+from agv_common.cmd_vel import cmd_vel_message, cmd_vel_type
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config
 from agv_common.transforms import yaw_of
@@ -49,8 +50,7 @@ class FollowerNode(Node):
         accept_live_changes(self, lambda: self.cfg, self._reconfigure)
         self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
-        msg_type = TwistStamped if self.cfg.use_stamped else Twist
-        self._pub = self.create_publisher(msg_type, 'cmd_vel', 10)
+        self._pub = self.create_publisher(cmd_vel_type(self.cfg.use_stamped), 'cmd_vel', 10)
         if self.cfg.line_input == 'chord':
             self.create_subscription(PolygonStamped, 'line/points', self._on_points, 10)
         elif self.cfg.line_input == 'pose':
@@ -99,17 +99,10 @@ class FollowerNode(Node):
         self.step_times_s.append(time.perf_counter() - t0)
         del self.step_times_s[:-200]
         self.last = cmd
-        twist = Twist()
-        twist.linear.x = cmd.speed_mps
-        twist.angular.z = cmd.yaw_rate_rps
-        if self.cfg.use_stamped:
-            out = TwistStamped()
-            out.header.stamp = self.get_clock().now().to_msg()
-            out.header.frame_id = 'base_link'
-            out.twist = twist
-            self._pub.publish(out)
-        else:
-            self._pub.publish(twist)
+        stamp = self.get_clock().now().to_msg()
+        self._pub.publish(
+            cmd_vel_message(self.cfg.use_stamped, cmd.speed_mps, cmd.yaw_rate_rps, stamp)
+        )
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
         core = self.core

@@ -3,7 +3,7 @@
 fuzzy_controller:
   ros__parameters:
     rate_hz: 20.0
-    use_stamped: false
+    use_stamped: true
     line_input: chord       # or pose (line/pose: the fitted line at base_link)
     top_speed_mps: 2.2
     max_yaw_rate_rps: 1.2

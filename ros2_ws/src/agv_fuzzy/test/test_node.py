@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.parameter import Parameter
@@ -27,7 +28,7 @@ NAMES = [
 class _Probe:
     """Publishes a scripted line pose and sonar ranges at 20 Hz; records what comes back."""
 
-    def __init__(self, g: Any, stamped: bool = False) -> None:
+    def __init__(self, g: Any, stamped: bool = True) -> None:
         self.node = g.node('probe')
         self.distance: float | None = 0.0
         self.ranges = dict.fromkeys(NAMES, math.inf)
@@ -109,18 +110,25 @@ def test_node_turns_toward_the_line_avoids_stops_and_handles_vision_loss() -> No
         )
 
 
-def test_node_publishes_twist_stamped_and_counts_nan_in_diagnostics() -> None:
+@pytest.mark.parametrize('stamped', [True, False])
+def test_node_publishes_twist_stamped_or_twist_and_counts_nan_in_diagnostics(
+    stamped: bool,
+) -> None:
     with ros_graph() as g:
         ctl = g.add(
             FuzzyControllerNode(
                 context=g.context,
-                parameter_overrides=_params(use_stamped=True, diagnostics_period_s=0.2),
+                parameter_overrides=_params(use_stamped=stamped, diagnostics_period_s=0.2),
             )
         )
-        p = _Probe(g, stamped=True)
+        p = _Probe(g, stamped=stamped)
         p.distance = 0.3
         assert g.spin_until(lambda: bool(p.cmds) and p.last().angular.z > 0.05)
-        assert p.cmds[-1].header.frame_id == 'base_link'
+        if stamped:
+            assert p.cmds[-1].header.frame_id == 'base_link'
+            assert p.cmds[-1].header.stamp.sec > 0
+        else:
+            assert isinstance(p.cmds[-1], Twist)
         p.distance = math.nan
         assert g.spin_until(lambda: ctl.core.counters['nan_pose'] >= 3)
 

@@ -11,12 +11,13 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 
+from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.config import param
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_motion.servo import Feedback, GalilServo, ServoConfig
@@ -26,7 +27,7 @@ __all__ = ['GalilServoNode', 'NodeConfig', 'main']
 
 @dataclass(frozen=True)
 class NodeConfig:
-    use_stamped: bool = param(False, 'Subscribe geometry_msgs/TwistStamped instead of Twist')
+    use_stamped: bool = param(True, 'cmd_vel is geometry_msgs/TwistStamped; false: Twist')
     odom_frame: str = param('odom', 'Odometry frame (REP-105)')
     base_frame: str = param('base_link', 'Robot frame (REP-105)')
     left_joint: str = param('left_wheel_joint', 'JointState name of axis A')
@@ -43,10 +44,7 @@ class GalilServoNode(Node):
         # Connect and ask for the first feedback before the outputs exist: a lockstep simulator
         # starts once the odom publisher is seen and then waits for the odometry of its first step.
         self.servo.tick(self._now())
-        if self.cfg.use_stamped:
-            self.create_subscription(TwistStamped, 'cmd_vel', lambda m: self._on_cmd(m.twist), 10)
-        else:
-            self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        subscribe_cmd_vel(self, self.cfg.use_stamped, self._on_cmd)
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.timer = self.create_timer(1.0 / self.cfg.servo.feedback_rate_hz, self._tick)

@@ -3,7 +3,7 @@
 # Galil on Ethernet, or /dev/ttyS0 (with servo.baudrate) on RS-232.
 galil_servo:
   ros__parameters:
-    use_stamped: false
+    use_stamped: true
     odom_frame: odom
     base_frame: base_link
     left_joint: left_wheel_joint

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from agv_common.cmd_vel import cmd_vel_message, cmd_vel_type
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
@@ -33,6 +33,7 @@ class DriveMonitorConfig:
     script: list[float] = param([0.0], 'cmd_vel script: duration_s, v_mps, w_rps, ... ([0]: none)')
     duration_s: float = param(20.0, 'Sim time to watch before writing the results [s]', 0.1, 1e6)
     out_dir: str = param('out/demo', 'Where path.png and run.json go')
+    use_stamped: bool = param(True, 'cmd_vel is geometry_msgs/TwistStamped; false: Twist')
 
 
 class DriveMonitorNode(Node):
@@ -49,7 +50,7 @@ class DriveMonitorNode(Node):
         self.odom: list[tuple[float, float, float]] = []
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
-        self.pub = self.create_publisher(Twist, 'cmd_vel', 10)
+        self.pub = self.create_publisher(cmd_vel_type(self.cfg.use_stamped), 'cmd_vel', 10)
         self.create_timer(0.1, self._tick)
         self.t0: float | None = None
         self.done = False
@@ -77,9 +78,8 @@ class DriveMonitorNode(Node):
         elapsed = 0.0
         for dur, v, w in self.segments:
             if t < elapsed + dur:
-                cmd = Twist()
-                cmd.linear.x, cmd.angular.z = v, w
-                self.pub.publish(cmd)
+                stamp = self.get_clock().now().to_msg()
+                self.pub.publish(cmd_vel_message(self.cfg.use_stamped, v, w, stamp))
                 break
             elapsed += dur
         if t >= self.cfg.duration_s:

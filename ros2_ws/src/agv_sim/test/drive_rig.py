@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 
@@ -30,7 +30,7 @@ class Rig:
         overrides += [Parameter(f'servo.{k}', value=v) for k, v in servo.items()]
         self.servo = g.add(GalilServoNode(context=g.context, parameter_overrides=overrides))
         self.probe = g.node('probe', parameter_overrides=SIM_TIME)
-        self.pub = self.probe.create_publisher(Twist, 'cmd_vel', 10)
+        self.pub = self.probe.create_publisher(TwistStamped, 'cmd_vel', 10)
         self.truth: Odometry | None = None
         self.history: list[Odometry] = []
         self.odom: Odometry | None = None
@@ -59,8 +59,11 @@ class Rig:
         self.odom_count += 1
 
     def _send(self) -> None:
-        if self.cmd is not None:
-            self.pub.publish(self.cmd)
+        if self.cmd is not None:  # galil_servo's default cmd_vel type
+            msg = TwistStamped(twist=self.cmd)
+            msg.header.stamp = self.probe.get_clock().now().to_msg()
+            msg.header.frame_id = 'base_link'
+            self.pub.publish(msg)
 
     def sim_time(self) -> float:
         return self.sim.sim.time_s

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -56,9 +56,10 @@ def test_kill_9_of_the_driver_process_is_stopped_by_the_controller_watchdog(tmp_
             ),
             50,
         )
-        pub = node.create_publisher(Twist, 'cmd_vel', 10)
-        cmd = Twist()
-        cmd.linear.x = 1.5
+        pub = node.create_publisher(TwistStamped, 'cmd_vel', 10)  # galil_servo.yaml's type
+        cmd = TwistStamped()
+        cmd.header.frame_id = 'base_link'
+        cmd.twist.linear.x = 1.5
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
 
