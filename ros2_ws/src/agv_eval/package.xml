@@ -25,6 +25,9 @@
   <!-- ray (sweeps, agv_eval.sweep) and cma (scripts/tune, agv_eval.tune): pip only (no rosdep
        key); in the workspace venv -->
 
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-ray-pip</exec_depend>
+  <exec_depend>python3-cma-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -20,6 +20,8 @@
   <exec_depend>ament_index_python</exec_depend>
   <!-- scikit-fuzzy: pip only (no rosdep key); in the workspace venv -->
 
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-scikit-fuzzy-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
