@@ -15,9 +15,9 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

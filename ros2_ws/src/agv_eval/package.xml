@@ -28,6 +28,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-ray-pip</exec_depend>
   <exec_depend>python3-cma-pip</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -22,6 +22,7 @@
 
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scikit-fuzzy-pip</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

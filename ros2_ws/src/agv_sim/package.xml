@@ -23,9 +23,9 @@
   <exec_depend>agv_vision</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

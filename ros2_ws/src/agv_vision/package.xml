@@ -21,6 +21,7 @@
   <!-- numba (the window row kernel, agv_vision/runs.py): pip, as for agv_fuzzy and agv_sim -->
 
   <exec_depend>python3-numba</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -307,7 +307,9 @@ def test_fuzzy_bag_replayed_in_lockstep_reproduces_cmd_vel_exactly(tmp_path: Pat
         recorded_cmds = step.cmds
     stored = [decode(r.data, r.msgtype) for r in read_bag(bag, ['cmd_vel'])]
     assert stored == recorded_cmds and len(stored) >= ticks // 2 - 1
-    assert len({(c.twist.linear.x, c.twist.angular.z) for c in stored}) > 3  # the commands change along the run
+    assert (
+        len({(c.twist.linear.x, c.twist.angular.z) for c in stored}) > 3
+    )  # the commands change along the run
 
     with ros_graph() as g:
         ctl = _fuzzy(g)

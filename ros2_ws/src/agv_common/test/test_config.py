@@ -74,3 +74,24 @@ def test_homogeneous_transforms_compose_like_the_paper() -> None:
     body = pose.to_body([[1.0, 2.0]])
     assert body == pytest.approx(np.array([[1.0, 0.0]]))
     assert pose.to_world(body) == pytest.approx(np.array([[1.0, 2.0]]))
+
+
+def test_quaternion_helpers_agree_with_scipy_rotation() -> None:
+    from types import SimpleNamespace
+
+    from scipy.spatial.transform import Rotation
+
+    from agv_common.transforms import quaternion_from_rpy, rotation_matrix, yaw_of, yaw_quaternion
+
+    rng = np.random.default_rng(1)
+    for roll, pitch, yaw in rng.uniform(-1.5, 1.5, (50, 3)):
+        want = Rotation.from_euler('ZYX', [yaw, pitch, roll])
+        q = quaternion_from_rpy(roll, pitch, yaw)
+        np.testing.assert_allclose(q, want.as_quat(), atol=1e-12)
+        msg = SimpleNamespace(x=q[0], y=q[1], z=q[2], w=q[3])
+        assert math.isclose(yaw_of(msg), yaw, abs_tol=1e-9)
+        np.testing.assert_allclose(rotation_matrix(*(2.0 * v for v in q)), want.as_matrix())
+        np.testing.assert_allclose(yaw_quaternion(yaw), quaternion_from_rpy(0.0, 0.0, yaw))
+    assert (rotation_matrix(0.0, 0.0, 0.0, 0.0) == np.eye(3)).all()
+    assert (rotation_matrix(math.nan, 0.0, 0.0, 1.0) == np.eye(3)).all()
+    assert yaw_of(SimpleNamespace(x=0.0, y=0.0, z=0.0, w=0.0)) == 0.0

@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from agv_common.errors import ConfigError
 from agv_eval.course import find_course, load_course, shipped_courses
 from agv_eval.errors import EvalError
 from agv_eval.registry import CONTROLLERS
@@ -169,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return _run(args) if args.cmd == 'run' else _report(args)
-    except EvalError as err:
+    except (EvalError, ConfigError) as err:
         print(f'agv_eval: {err}', file=sys.stderr)
         return 2
     except OSError as err:  # an --out that cannot be made or written

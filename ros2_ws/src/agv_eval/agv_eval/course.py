@@ -16,6 +16,7 @@ import yaml
 
 from agv_common.config import check_keys
 from agv_common.errors import ConfigError
+from agv_common.share import share_path
 from agv_eval.errors import CourseError
 from agv_sim.camera import parse_loss_script
 from agv_sim.world import World, world_from_dict
@@ -188,15 +189,7 @@ def load_course(path: str | Path) -> Course:
 
 def courses_dir() -> Path:
     """The shipped courses: the installed share directory, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        d = Path(get_package_share_directory('agv_eval')) / 'config' / 'courses'
-        if d.is_dir():
-            return d
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / 'courses'
+    return share_path('agv_eval', 'config', 'courses')
 
 
 def shipped_courses() -> list[Path]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from agv_common.share import share_path
 from agv_eval.errors import UnknownControllerError
 
 __all__ = [
@@ -23,7 +24,6 @@ __all__ = [
     'controller',
     'node_class',
     'params_file',
-    'source_root',
 ]
 
 
@@ -84,27 +84,9 @@ def controller(name: str) -> ControllerSpec:
         raise UnknownControllerError(msg) from None
 
 
-def source_root(package: str) -> Path:
-    """The package's source (or installed) directory: where its ``config/`` lives."""
-    try:
-        mod = importlib.import_module(package)
-    except ImportError as err:
-        msg = f'package {package} is not importable: {err}'
-        raise UnknownControllerError(msg) from None
-    return Path(inspect.getfile(mod)).resolve().parents[1]
-
-
 def params_file(package: str, executable: str) -> Path:
     """``share/<pkg>/config/<exe>.yaml`` when installed, else the source tree's config file."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        p = Path(get_package_share_directory(package)) / 'config' / f'{executable}.yaml'
-        if p.is_file():
-            return p
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return source_root(package) / 'config' / f'{executable}.yaml'
+    return share_path(package, 'config', f'{executable}.yaml')
 
 
 def node_class(spec: ControllerSpec) -> Any:

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from agv_common.config import param
+from agv_common.share import share_path
 from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer, goal_point
 from agv_fuzzy.engine import Engine
 from agv_fuzzy.errors import FuzzyError
@@ -81,12 +82,7 @@ class ControllerConfig(FollowerConfig):
 
 def default_rules_dir() -> Path:
     """The installed share/agv_fuzzy/config if available, else the source tree's config."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory('agv_fuzzy')) / 'config'
-    except Exception:  # not installed (tests from source): fall back to the source tree
-        return Path(__file__).resolve().parent.parent / 'config'
+    return share_path('agv_fuzzy', 'config')
 
 
 _IO = {

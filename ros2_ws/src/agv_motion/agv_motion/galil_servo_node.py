@@ -6,7 +6,6 @@ Wiring only: parameters into ``ServoConfig``, ``cmd_vel`` into ``GalilServo.comm
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass, field
 from typing import Any
@@ -20,6 +19,7 @@ from sensor_msgs.msg import JointState
 from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.config import param
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.transforms import yaw_quaternion
 from agv_motion.servo import Feedback, GalilServo, ServoConfig
 
 __all__ = ['GalilServoNode', 'NodeConfig', 'main']
@@ -69,8 +69,8 @@ class GalilServoNode(Node):
         odom.child_frame_id = self.cfg.base_frame
         odom.pose.pose.position.x = fb.pose.x
         odom.pose.pose.position.y = fb.pose.y
-        odom.pose.pose.orientation.z = math.sin(0.5 * fb.pose.yaw)
-        odom.pose.pose.orientation.w = math.cos(0.5 * fb.pose.yaw)
+        q = odom.pose.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(fb.pose.yaw)
         odom.twist.twist.linear.x = fb.v_mps
         odom.twist.twist.angular.z = fb.w_rps
         self.odom_pub.publish(odom)

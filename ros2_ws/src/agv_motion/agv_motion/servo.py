@@ -23,6 +23,7 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from agv_common.backoff import Backoff
 from agv_common.config import param
 from agv_common.transforms import Pose2D
 from agv_motion.dmc import DmcClient, Reply, SerialUrlTransport, Transport, parse_numbers
@@ -111,7 +112,7 @@ class GalilServo:
         self._trips_seen = 0
         self._last_cmd_s = -math.inf
         self._next_attempt_s = -math.inf
-        self._backoff_s = cfg.reconnect_min_s
+        self._backoff = Backoff(cfg.reconnect_min_s, cfg.reconnect_max_s)
         self._last_failure_log = -math.inf  # wall time: throttling holds however time is kept
         self._tp: list[float] | None = None
         self._tv: list[float] | None = None
@@ -174,16 +175,15 @@ class GalilServo:
         wall = time.monotonic()
         if error != self.last_error or wall - self._last_failure_log >= self.cfg.log_throttle_s:
             n = self.counters['connect_failures']
-            self._log(f'{error} (attempt {n}; next in {self._backoff_s:g} s)')
+            self._log(f'{error} (attempt {n}; next in {self._backoff.upcoming_s:g} s)')
             self._last_failure_log = wall
         self.last_error = error
-        self._next_attempt_s = now_s + self._backoff_s
-        self._backoff_s = min(2.0 * self._backoff_s, self.cfg.reconnect_max_s)
+        self._next_attempt_s = now_s + self._backoff.next_delay()
 
     def _connected(self, transport: Transport, now_s: float) -> None:
         self.client = DmcClient(transport, on_error=self._on_rejected)
         self.counters['connects'] += 1
-        self._backoff_s = self.cfg.reconnect_min_s
+        self._backoff.reset()
         self._jogging = self._hard_dc = False
         self._trips_seen = 0
         c = self.cfg
@@ -216,7 +216,7 @@ class GalilServo:
         self._tp = self._tv = None
         self.counters['disconnects'] += 1
         self.last_error = reason
-        self._next_attempt_s = now_s + self._backoff_s
+        self._next_attempt_s = now_s + self._backoff.upcoming_s
         self._log(f'link lost ({reason}); reconnecting')
 
     def _on_rejected(self, command: str, tc1: str) -> None:

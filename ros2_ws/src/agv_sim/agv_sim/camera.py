@@ -40,7 +40,6 @@ __all__ = [
     'PinholeCamera',
     'Pose3D',
     'parse_loss_script',
-    'quaternion_to_matrix',
 ]
 
 Array = NDArray[np.float64]
@@ -109,21 +108,6 @@ def parse_loss_script(text: str) -> tuple[LossEvent, ...]:
             raise ConfigError(msg)
         events.append(LossEvent(m.group(1), start, end))
     return tuple(events)
-
-
-def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> Array:
-    """Rotation matrix of a (normalised here) quaternion; identity for a zero one."""
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not math.isfinite(n) or n < 1e-12:
-        return np.eye(3)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 class Pose3D(NamedTuple):

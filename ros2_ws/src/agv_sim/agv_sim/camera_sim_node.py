@@ -21,7 +21,9 @@ from rclpy.time import Time
 from sensor_msgs.msg import Image
 
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
-from agv_sim.camera import CameraConfig, CameraRenderer, Pose3D, quaternion_to_matrix
+from agv_common.share import share_path
+from agv_common.transforms import rotation_matrix
+from agv_sim.camera import CameraConfig, CameraRenderer, Pose3D
 from agv_sim.world import load_world
 
 __all__ = ['CameraSimNode', 'extrapolate', 'main']
@@ -30,21 +32,13 @@ MAX_EXTRAPOLATION_S = 0.25  # beyond this the ground truth is stale: hold it ins
 
 
 def _default_world() -> Path:
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        path = Path(get_package_share_directory('agv_sim')) / 'config' / 'straight.world.yaml'
-        if path.exists():
-            return path
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / 'straight.world.yaml'
+    return share_path('agv_sim', 'config', 'straight.world.yaml')
 
 
 def extrapolate(odom: Odometry, dt_s: float) -> Pose3D:
     """The Odometry pose moved on by its twist (base_link frame) for ``dt_s`` seconds."""
     p, q = odom.pose.pose.position, odom.pose.pose.orientation
-    rot = quaternion_to_matrix(q.x, q.y, q.z, q.w)
+    rot = rotation_matrix(q.x, q.y, q.z, q.w)
     v, w = odom.twist.twist.linear, odom.twist.twist.angular.z
     dt = min(max(dt_s, -MAX_EXTRAPOLATION_S), MAX_EXTRAPOLATION_S)
     dyaw = w * dt

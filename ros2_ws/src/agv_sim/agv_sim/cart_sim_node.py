@@ -30,6 +30,8 @@ from rosgraph_msgs.msg import Clock
 from agv_common.config import param
 from agv_common.msgtypes import import_message
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.share import share_path
+from agv_common.transforms import quaternion_from_rpy
 from agv_sim.lockstep import LockstepGate, parse_lockstep
 from agv_sim.sim import SimConfig, Simulation
 from agv_sim.world import load_world
@@ -67,25 +69,7 @@ class CartSimConfig:
 
 def default_world() -> Path:
     """The packaged default world file."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory('agv_sim')) / 'config' / 'straight.world.yaml'
-    except (ImportError, LookupError, OSError):
-        return Path(__file__).resolve().parents[1] / 'config' / 'straight.world.yaml'
-
-
-def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of the ZYX Euler angles."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
+    return share_path('agv_sim', 'config', 'straight.world.yaml')
 
 
 class CartSimNode(Node):
@@ -194,7 +178,7 @@ class CartSimNode(Node):
         msg.child_frame_id = self.cfg.base_frame
         p = msg.pose.pose
         p.position.x, p.position.y, p.position.z = x, y, z
-        q = quaternion(roll, pitch, yaw)
+        q = quaternion_from_rpy(roll, pitch, yaw)
         p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
         msg.twist.twist.linear.x = self.sim.state.v
         msg.twist.twist.angular.z = self.sim.state.w

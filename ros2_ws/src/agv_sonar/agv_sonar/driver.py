@@ -16,13 +16,13 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from agv_common.backoff import Backoff
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
 from agv_sonar.protocol import N_TRANSDUCERS, Frame, FrameParser, Kind
 
 __all__ = [
-    'Backoff',
     'Level',
     'Link',
     'Measurement',
@@ -145,24 +145,6 @@ class Measurement(NamedTuple):
     range_m: float  # +inf no echo, -inf too close (REP-117)
     stamp_s: float  # receive time [s] on the caller's clock
     seq: int
-
-
-class Backoff:
-    """Deterministic exponential delays: initial, initial*factor, ... capped at maximum."""
-
-    def __init__(self, initial_s: float, maximum_s: float, factor: float) -> None:
-        self._initial = initial_s
-        self._max = maximum_s
-        self._factor = factor
-        self._next = initial_s
-
-    def next_delay(self) -> float:
-        delay = self._next
-        self._next = min(self._max, self._next * self._factor)
-        return delay
-
-    def reset(self) -> None:
-        self._next = self._initial
 
 
 class SequenceTracker:

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agv_common.backoff import Backoff
 from agv_common.errors import ConfigError
 from agv_sonar.driver import (
-    Backoff,
     Level,
     Link,
     SequenceTracker,

@@ -34,6 +34,7 @@ from sensor_msgs.msg import Image
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config, node_main
+from agv_common.share import share_path
 from agv_common.transforms import Pose2D, wrap_angle, yaw_of, yaw_quaternion
 from agv_vision.calibration import load_calibration
 from agv_vision.errors import CalibrationError, ImageError
@@ -56,15 +57,7 @@ PATH_STEP_M = 0.25  # line/path: a pose every this much arclength [m]
 
 def default_calibration_path() -> Path:
     """The simulated camera's calibration: installed share/ first, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        path = Path(get_package_share_directory('agv_vision')) / 'config' / DEFAULT_CALIBRATION
-        if path.exists():
-            return path
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    return Path(__file__).resolve().parents[1] / 'config' / DEFAULT_CALIBRATION
+    return share_path('agv_vision', 'config', DEFAULT_CALIBRATION)
 
 
 class LineTrackerNode(Node):

@@ -9,13 +9,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from agv_common.errors import ConfigError
+from agv_common.transforms import rotation_matrix
 from agv_sim.camera import (
     CameraConfig,
     CameraRenderer,
     PinholeCamera,
     Pose3D,
     parse_loss_script,
-    quaternion_to_matrix,
 )
 from agv_sim.world import world_from_dict
 
@@ -118,7 +118,7 @@ def test_bad_loss_scripts_are_refused(text: str) -> None:
 
 def test_quaternion_yaw_matches_the_planar_pose() -> None:
     yaw = 0.7
-    m = quaternion_to_matrix(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+    m = rotation_matrix(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
     assert_allclose(m, Pose3D.planar(0.0, 0.0, yaw).rotation, atol=1e-12)
 
 
