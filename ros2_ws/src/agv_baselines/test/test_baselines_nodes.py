@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -18,11 +19,11 @@ from agv_baselines.pid_follower_node import PidFollowerNode
 from agv_baselines.pure_pursuit_node import PurePursuitNode
 from agv_baselines.stanley_node import StanleyNode
 from agv_common.errors import ConfigError
-from agv_common.ros import params_from_yaml
+from agv_common.ros import params_file_args
 from agv_common.testing import ros_graph
 
 NODES = {'pure_pursuit': PurePursuitNode, 'stanley': StanleyNode, 'pid_follower': PidFollowerNode}
-CONFIG = 'ros2_ws/src/agv_baselines/config'
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
 
 class _Probe:
@@ -73,11 +74,13 @@ class _Probe:
         return c.twist if isinstance(c, TwistStamped) else c
 
 
-def _params(name: str, **kw: Any) -> list[Parameter]:
-    given = params_from_yaml(f'{CONFIG}/{name}.yaml', name)
-    return [*given, Parameter('use_sim_time', value=True)] + [
-        Parameter(k, value=v) for k, v in {'line_input': 'pose', **kw}.items()
-    ]  # the probe publishes line/pose
+def _params(name: str, **kw: Any) -> dict[str, Any]:
+    """The node's params file as ros2 run gives it, the probe's line input and ``kw`` on top."""
+    over = {'use_sim_time': True, 'line_input': 'pose', **kw}  # the probe publishes line/pose
+    return {
+        'cli_args': params_file_args(CONFIG / f'{name}.yaml'),
+        'parameter_overrides': [Parameter(k, value=v) for k, v in over.items()],
+    }
 
 
 @pytest.mark.parametrize('name', NODES)
@@ -88,7 +91,7 @@ def test_node_steers_toward_the_line_stops_for_obstacles_and_handles_vision_loss
         ctl = g.add(
             NODES[name](
                 context=g.context,
-                parameter_overrides=_params(name, lost_timeout_s=1.0, max_accel_mps2=5.0),
+                **_params(name, lost_timeout_s=1.0, max_accel_mps2=5.0),
             )
         )
         assert ctl.get_name() == name
@@ -124,9 +127,7 @@ def test_node_publishes_twist_stamped_or_twist_and_counts_nan_in_diagnostics(
         ctl = g.add(
             PidFollowerNode(
                 context=g.context,
-                parameter_overrides=_params(
-                    'pid_follower', use_stamped=stamped, diagnostics_period_s=0.2
-                ),
+                **_params('pid_follower', use_stamped=stamped, diagnostics_period_s=0.2),
             )
         )
         p = _Probe(g, ctl.cfg.sonar_names, stamped=stamped)
@@ -154,22 +155,18 @@ def test_node_publishes_twist_stamped_or_twist_and_counts_nan_in_diagnostics(
 def test_node_refuses_a_parameter_out_of_range_and_inconsistent_timeouts() -> None:
     with ros_graph() as g:
         with pytest.raises(ConfigError, match='top_speed_mps'):
-            StanleyNode(
-                context=g.context, parameter_overrides=_params('stanley', top_speed_mps=3.0)
-            )
+            StanleyNode(context=g.context, **_params('stanley', top_speed_mps=3.0))
         with pytest.raises(ConfigError, match='lost_timeout_s'):
             PurePursuitNode(
                 context=g.context,
-                parameter_overrides=_params('pure_pursuit', lost_timeout_s=0.1),
+                **_params('pure_pursuit', lost_timeout_s=0.1),
             )
 
 
 def test_live_parameters_apply_while_driving_and_bad_values_are_refused_with_a_reason() -> None:
     with ros_graph() as g:
         ctl = g.add(
-            PidFollowerNode(
-                context=g.context, parameter_overrides=_params('pid_follower', max_accel_mps2=5.0)
-            )
+            PidFollowerNode(context=g.context, **_params('pid_follower', max_accel_mps2=5.0))
         )
         p = _Probe(g, ctl.cfg.sonar_names, stamped=ctl.cfg.use_stamped)
         assert g.spin_until(lambda: bool(p.cmds) and p.last().linear.x > 2.0)

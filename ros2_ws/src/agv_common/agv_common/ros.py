@@ -30,7 +30,8 @@ __all__ = [
     'declare_config',
     'make_executor',
     'node_main',
-    'params_from_yaml',
+    'params_file_args',
+    'read_params_file',
 ]
 
 C = TypeVar('C')
@@ -146,30 +147,14 @@ def accept_live_changes(
     node.add_on_set_parameters_callback(on_set)
 
 
-def params_from_yaml(path: str | os.PathLike[str], node_name: str) -> list[Parameter]:
-    """The ``ros__parameters`` of ``node_name`` in a params file, flattened to dotted names, for
-    in-process graphs (a process gets the same file through ``--params-file``)."""
-    import yaml
-
-    try:
-        with open(path, encoding='utf-8') as f:
-            doc = yaml.safe_load(f)
-    except (OSError, yaml.YAMLError) as err:
-        msg = f'cannot read params file {path}: {err}'
-        raise ConfigError(msg) from None
-    section = (doc or {}).get(node_name, (doc or {}).get('/**', {})) or {}
-    params = section.get('ros__parameters', {}) or {}
-
-    def flat(prefix: str, d: Mapping[str, Any]) -> list[Parameter]:
-        out: list[Parameter] = []
-        for k, v in d.items():
-            if isinstance(v, Mapping):
-                out += flat(f'{prefix}{k}.', v)
-            else:
-                out.append(Parameter(f'{prefix}{k}', value=v))
-        return out
-
-    return flat('', params)
+def params_file_args(*paths: str | os.PathLike[str]) -> list[str]:
+    """``cli_args`` that give an in-process node its params files as ``ros2 run`` gives a
+    process its own: rcl reads them (``<node_name>:`` or ``/**:`` sections, nested names), so a
+    graph in one process is configured exactly as the same nodes started apart."""
+    args = ['--ros-args']
+    for path in paths:
+        args += ['--params-file', str(path)]
+    return args
 
 
 class DiagnosticsPublisher:
@@ -239,7 +224,8 @@ def _params_files(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def _read_params_file(path: str) -> dict[str, Any]:
+def read_params_file(path: str) -> dict[str, Any]:
+    """A params file parsed, or ConfigError saying in one line why it cannot be used."""
     import yaml
 
     try:
@@ -296,7 +282,7 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
 
     argv = sys.argv if args is None else args
     try:
-        files = {path: _read_params_file(path) for path in _params_files(argv)}
+        files = {path: read_params_file(path) for path in _params_files(argv)}
         rclpy.init(args=args)
     except ConfigError as err:
         print(f'[FATAL] {err}', file=sys.stderr)

@@ -119,7 +119,7 @@ def run_in_process(
     from rclpy.parameter import Parameter
     from rclpy.task import Future
 
-    from agv_common.ros import check_parameters, make_executor, params_from_yaml
+    from agv_common.ros import check_parameters, make_executor, params_file_args, read_params_file
     from agv_eval.run_logger_node import RunLoggerNode
 
     spec = controller(controller_name)
@@ -138,11 +138,15 @@ def run_in_process(
 
         def build(launch: NodeLaunch, late: dict[str, Any], spin: bool = True) -> Any:
             over = {**launch.overrides, **late, **(extra or {}).get(launch.node_name, {})}
-            params = params_from_yaml(launch.params_file, launch.node_name)
-            params += [Parameter(k, value=v) for k, v in over.items()]
-            node = _import(launch.node_class)(context=ctx, parameter_overrides=params)
+            path = str(launch.params_file)
+            node = _import(launch.node_class)(
+                context=ctx,
+                cli_args=params_file_args(path),  # read by rcl, as ros2 run's --params-file is
+                parameter_overrides=[Parameter(k, value=v) for k, v in over.items()],
+            )
             nodes.append(node)
-            check_parameters(node)  # a typo in a params file fails here as it does in a process
+            # A typo in the params file fails here as it does in a process.
+            check_parameters(node, {path: read_params_file(path)})
             if spin:
                 executor.add_node(node)
             return node
