@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 RUNNER = ROOT / 'tools' / 'bin'
 EXPECTED = {
+    'agv_description': {'description_publisher'},
     'agv_motion': {'galil_servo'},
     'agv_sim': {
         'cart_sim',

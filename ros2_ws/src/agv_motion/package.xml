@@ -9,8 +9,10 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>agv_common</exec_depend>
+  <exec_depend>agv_description</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-serial</exec_depend>

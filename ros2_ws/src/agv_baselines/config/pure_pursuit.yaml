@@ -7,7 +7,6 @@ pure_pursuit:
     line_input: chord       # or pose (line/pose: the fitted line at base_link)
     top_speed_mps: 2.2
     max_yaw_rate_rps: 1.2
-    track_m: 0.9
     max_accel_mps2: 1.0
     max_lateral_accel_mps2: 1.0
     error_speed_scale_m: 1.0
@@ -31,11 +30,8 @@ pure_pursuit:
     obstacle_far_m: 3.0
     curve_angle_low_rad: 0.25
     curve_angle_high_rad: 0.45
-    # The names and mounts agv_sonar's sonar_driver.yaml publishes (left to right).
+    # The names sonar_driver publishes; their mounts default to the cart's URDF (agv_description).
     sonar_names: [left_corner, left_front, center_left, center_right, right_front, right_corner]
-    sonar_x_m: [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]
-    sonar_y_m: [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]
-    sonar_yaws_rad: [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]
     sonar_fov_rad: 0.5236
     diagnostics_period_s: 1.0
     # steering law

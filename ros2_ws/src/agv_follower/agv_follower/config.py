@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from agv_common.config import param
+from agv_description.cart import default_description
 from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
 
 __all__ = ['FollowerConfig']
@@ -30,7 +31,10 @@ class FollowerConfig:
     )
     max_yaw_rate_rps: float = param(1.2, 'yaw rate limit [rad/s]', 0.05, 5.0, live=True)
     track_m: float = param(
-        0.9, 'wheel separation; caps speed so no wheel exceeds top [m]', 0.1, 3.0
+        default_description().track_m,
+        'wheel separation; caps speed so no wheel exceeds top [m]; default: the URDF',
+        0.1,
+        3.0,
     )
     max_accel_mps2: float = param(
         1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0, live=True

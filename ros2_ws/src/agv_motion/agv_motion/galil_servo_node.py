@@ -10,11 +10,12 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.config import param
@@ -32,6 +33,7 @@ class NodeConfig:
     base_frame: str = param('base_link', 'Robot frame (REP-105)')
     left_joint: str = param('left_wheel_joint', 'JointState name of axis A')
     right_joint: str = param('right_wheel_joint', 'JointState name of axis B')
+    publish_tf: bool = param(True, 'also odom_frame -> base_frame on /tf (REP-105)')
     servo: ServoConfig = field(default_factory=ServoConfig)
 
 
@@ -47,6 +49,7 @@ class GalilServoNode(Node):
         subscribe_cmd_vel(self, self.cfg.use_stamped, self._on_cmd)
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.tf_pub = self.create_publisher(TFMessage, '/tf', 100) if self.cfg.publish_tf else None
         self.timer = self.create_timer(1.0 / self.cfg.servo.feedback_rate_hz, self._tick)
         self.diag = DiagnosticsPublisher(self, self._diagnostics, hardware_id=self.cfg.servo.url)
 
@@ -74,6 +77,11 @@ class GalilServoNode(Node):
         odom.twist.twist.linear.x = fb.v_mps
         odom.twist.twist.angular.z = fb.w_rps
         self.odom_pub.publish(odom)
+        if self.tf_pub is not None:
+            t = TransformStamped(header=odom.header, child_frame_id=self.cfg.base_frame)
+            t.transform.translation.x, t.transform.translation.y = fb.pose.x, fb.pose.y
+            t.transform.rotation = q
+            self.tf_pub.publish(TFMessage(transforms=[t]))
         js = JointState()
         js.header.stamp = stamp
         js.name = [self.cfg.left_joint, self.cfg.right_joint]

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 from agv_common.config import param
 from agv_common.transforms import Pose2D, wrap_angle
+from agv_description.cart import default_description
+
+_CART = default_description()  # the wheel geometry's defaults
 
 __all__ = ['DiffDriveKinematics', 'Limits', 'Odometry', 'limit_twist']
 
@@ -20,9 +23,14 @@ __all__ = ['DiffDriveKinematics', 'Limits', 'Odometry', 'limit_twist']
 @dataclass(frozen=True)
 class DiffDriveKinematics:
     wheel_separation_m: float = param(
-        0.9, 'Track: distance between wheel contact points [m]', 0.1, 5.0
+        _CART.track_m,
+        'Track: distance between wheel contact points [m]; default: the URDF',
+        0.1,
+        5.0,
     )
-    wheel_radius_m: float = param(0.23, 'Drive wheel radius [m]', 0.01, 2.0)
+    wheel_radius_m: float = param(
+        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0
+    )
     encoder_counts_per_rev: int = param(
         4000, 'Quadrature encoder counts per motor revolution [counts]', 1, 10_000_000
     )

@@ -24,8 +24,6 @@ galil_servo:
       reconnect_max_s: 8.0
       log_throttle_s: 10.0
       kinematics:
-        wheel_separation_m: 0.9
-        wheel_radius_m: 0.23
         encoder_counts_per_rev: 4000
         gear_ratio: 20.0
       limits:

@@ -29,9 +29,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from agv_common.config import param, validate
 from agv_common.errors import ConfigError
+from agv_description.cart import default_description
 from agv_sim.coverage import Coverage
 from agv_sim.image_noise import GaussianNoise
 from agv_sim.world import Line, World
+
+_CART = default_description()
+_CAM = _CART.camera_xyz_m
+_TILT_DEG = round(math.degrees(_CART.camera_tilt_rad), 6)
+_YAW_DEG = round(math.degrees(_CART.camera_yaw_rad), 6)
 
 __all__ = [
     'CameraConfig',
@@ -63,11 +69,14 @@ class CameraConfig:
     focal_px: float = param(500.0, 'focal length fx = fy [px]', 10.0, 100000.0)
     cx_px: float = param(319.5, 'principal point column [px]', 0.0, 4096.0)
     cy_px: float = param(239.5, 'principal point row [px]', 0.0, 4096.0)
-    mount_x_m: float = param(0.5, 'camera position forward of base_link [m]', -5.0, 5.0)
-    mount_y_m: float = param(0.0, 'camera position left of base_link [m]', -5.0, 5.0)
-    mount_z_m: float = param(1.5, 'camera height above base_link [m]', 0.1, 10.0)
-    tilt_deg: float = param(45.0, 'optical axis below horizontal [deg]', 1.0, 89.0)
-    yaw_deg: float = param(0.0, 'camera yaw, counter-clockwise from base_link x [deg]', -180, 180)
+    # The mount's defaults are the URDF's camera_joint (agv_description), what /tf_static says.
+    mount_x_m: float = param(_CAM[0], 'camera position forward of base_link [m]', -5.0, 5.0)
+    mount_y_m: float = param(_CAM[1], 'camera position left of base_link [m]', -5.0, 5.0)
+    mount_z_m: float = param(_CAM[2], 'camera height above base_link [m]', 0.1, 10.0)
+    tilt_deg: float = param(_TILT_DEG, 'optical axis below horizontal [deg]', 1.0, 89.0)
+    yaw_deg: float = param(
+        _YAW_DEG, 'camera yaw, counter-clockwise from base_link x [deg]', -180, 180
+    )
     encoding: str = param('mono8', "'mono8' or 'bgr8'")
     bright_level: float = param(200.0, 'grey level of the brighter surface [0-255]', 0.0, 255.0)
     dark_level: float = param(60.0, 'grey level of the darker surface [0-255]', 0.0, 255.0)

@@ -20,7 +20,10 @@ import math
 from dataclasses import dataclass, field
 
 from agv_common.config import param
+from agv_description.cart import default_description
 from agv_sim.world import Terrain
+
+_CART = default_description()  # the wheel geometry's defaults
 
 __all__ = ['CartModel', 'CartParams', 'CartState', 'MotorParams']
 
@@ -45,8 +48,10 @@ class CartParams:
     yaw_inertia_kgm2: float = param(
         180.0, 'Yaw moment of inertia about base_link [kg m^2]', 0.1, 1e5
     )
-    track_m: float = param(0.9, 'Wheel separation [m]', 0.1, 5.0)
-    wheel_radius_m: float = param(0.23, 'Drive wheel radius [m]', 0.01, 2.0)
+    track_m: float = param(_CART.track_m, 'Wheel separation [m]; default: the URDF', 0.1, 5.0)
+    wheel_radius_m: float = param(
+        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0
+    )
     wheel_inertia_kgm2: float = param(0.26, 'One drive wheel with tyre [kg m^2]', 0.0, 100.0)
     gear_ratio: float = param(20.0, 'Motor revolutions per wheel revolution [-]', 0.01, 1000.0)
     gear_efficiency: float = param(0.95, 'Gearbox efficiency [-]', 0.1, 1.0)

@@ -11,11 +11,6 @@ camera_sim:
     focal_px: 500.0
     cx_px: 319.5
     cy_px: 239.5
-    mount_x_m: 0.5
-    mount_y_m: 0.0
-    mount_z_m: 1.5
-    tilt_deg: 45.0
-    yaw_deg: 0.0
     encoding: mono8
     bright_level: 200.0
     dark_level: 60.0

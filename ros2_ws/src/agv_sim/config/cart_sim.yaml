@@ -13,8 +13,6 @@ cart_sim:
       cart:
         mass_kg: 300.0
         yaw_inertia_kgm2: 180.0
-        track_m: 0.9
-        wheel_radius_m: 0.23
         wheel_inertia_kgm2: 0.26
         gear_ratio: 20.0
         gear_efficiency: 0.95

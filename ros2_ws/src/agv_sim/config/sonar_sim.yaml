@@ -1,5 +1,5 @@
-# sonar_sim defaults: the 80C196 board of the paper, six transducers at the poses of
-# agv_sonar/config/sonar_driver.yaml (transducer index = microcontroller channel id).
+# sonar_sim defaults: the 80C196 board of the paper, six transducers at the poses of the cart's
+# URDF (agv_description; transducer index = microcontroller channel id).
 sonar_sim:
   ros__parameters:
     use_sim_time: true
@@ -10,9 +10,6 @@ sonar_sim:
     report: distance                 # distance [mm] or time_of_flight [us]
     pulses_per_s: 16.0               # the paper's 16 pulses per second, one transducer each
     firing_order: [0, 3, 1, 4, 2, 5] # never two neighbours in a row
-    mount_x_m: [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]
-    mount_y_m: [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]
-    mount_yaw_rad: [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]
     field_of_view_rad: 0.5236        # 30 degree cone
     rays_per_beam: 9
     min_range_m: 0.15

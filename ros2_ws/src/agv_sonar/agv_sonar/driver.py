@@ -19,7 +19,7 @@ from typing import Any, NamedTuple
 from agv_common.backoff import Backoff
 from agv_common.config import param
 from agv_common.errors import ConfigError
-from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
+from agv_sonar.layout import NAMES
 from agv_sonar.protocol import N_TRANSDUCERS, Frame, FrameParser, Kind
 
 __all__ = [
@@ -59,25 +59,6 @@ class SonarDriverConfig:
     ids: list[int] = param(
         [0, 1, 2, 3, 4, 5], 'microcontroller channel id of each name [0-5]', 0, N_TRANSDUCERS - 1
     )
-    mount_x_m: list[float] = param(
-        MOUNT_X_M,
-        'mounting x of each transducer in base_link [m]',
-        -5.0,
-        5.0,
-    )
-    mount_y_m: list[float] = param(
-        MOUNT_Y_M,
-        'mounting y of each transducer in base_link [m]',
-        -5.0,
-        5.0,
-    )
-    mount_z_m: list[float] = param([0.5] * 6, 'mounting height of each transducer [m]', 0.0, 5.0)
-    mount_yaw_rad: list[float] = param(
-        MOUNT_YAW_RAD,
-        'axis direction of each transducer in base_link, counter-clockwise [rad]',
-        -math.pi,
-        math.pi,
-    )
     field_of_view_rad: float = param(0.5236, 'full beam cone angle [rad]', 0.01, 3.0)
     min_range_m: float = param(0.15, 'closest measurable distance [m]', 0.0, 5.0)
     max_range_m: float = param(10.7, 'farthest measurable distance [m]', 0.1, 50.0)
@@ -99,13 +80,7 @@ class SonarDriverConfig:
 
     def __post_init__(self) -> None:
         n = len(self.names)
-        lists = {
-            'ids': self.ids,
-            'mount_x_m': self.mount_x_m,
-            'mount_y_m': self.mount_y_m,
-            'mount_z_m': self.mount_z_m,
-            'mount_yaw_rad': self.mount_yaw_rad,
-        }
+        lists = {'ids': self.ids}
         for key, values in lists.items():
             if len(values) != n:
                 msg = f'SonarDriverConfig.{key} has {len(values)} entries, names has {n}'

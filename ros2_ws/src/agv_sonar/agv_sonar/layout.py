@@ -1,12 +1,16 @@
-"""Where the cart's six transducers sit, left to right: the one layout the driver publishes, the
-simulator fires and the controllers sector, so their defaults cannot drift apart (a params file
-may still override each)."""
+"""Where the cart's six transducers sit, left to right, as the cart's URDF says
+(``agv_description``): the one layout the driver names, the simulator fires and the controllers
+sector, so none of them keeps a copy that could drift (a params file may still override each)."""
 
 from __future__ import annotations
 
-__all__ = ['MOUNT_X_M', 'MOUNT_YAW_RAD', 'MOUNT_Y_M', 'NAMES']
+from agv_description.cart import default_description
 
-NAMES = ['left_corner', 'left_front', 'center_left', 'center_right', 'right_front', 'right_corner']
-MOUNT_X_M = [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]  # base_link [m]
-MOUNT_Y_M = [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]  # base_link [m]
-MOUNT_YAW_RAD = [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]  # +-60, +-20, 0 degrees, CCW
+__all__ = ['MOUNT_X_M', 'MOUNT_YAW_RAD', 'MOUNT_Y_M', 'MOUNT_Z_M', 'NAMES']
+
+_SONARS = default_description().sonars
+NAMES = [s.name for s in _SONARS]
+MOUNT_X_M = [s.x_m for s in _SONARS]  # base_link [m]
+MOUNT_Y_M = [s.y_m for s in _SONARS]  # base_link [m]
+MOUNT_Z_M = [s.z_m for s in _SONARS]  # base_link [m]
+MOUNT_YAW_RAD = [s.yaw_rad for s in _SONARS]  # CCW [rad]

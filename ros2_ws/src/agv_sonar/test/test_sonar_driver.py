@@ -74,10 +74,7 @@ def test_an_all_six_frame_gives_six_measurements():
 
 
 def test_unconfigured_ids_are_counted():
-    drv = _driver(
-        names=['a', 'b'], ids=[0, 1], mount_x_m=[1.2] * 2, mount_y_m=[0.0] * 2,
-        mount_z_m=[0.5] * 2, mount_yaw_rad=[0.0] * 2,
-    )  # fmt: skip
+    drv = _driver(names=['a', 'b'], ids=[0, 1])
     assert drv.on_bytes(encode_single(5, 0, Kind.DISTANCE, 1000), 0.0) == []
     assert drv.errors()['unknown_id'] == 1
 
