@@ -41,15 +41,42 @@ _agv_venv() {
   echo "$want" > "$VENV/.agv-stamp"
 }
 
+# tf2_msgs has no wheel, so the workspace builds its interface package (ros2_ws/src/tf2_msgs, an
+# ament_cmake package: a C build of about a minute, then only when ros2_ws/src changes). Where a ROS
+# install already provides tf2_msgs (/opt/ros/jazzy or another underlay sourced before this script,
+# so a prefix in AMENT_PREFIX_PATH outside this workspace has it in its ament index, or its module
+# is on PYTHONPATH or in the venv), colcon skips the workspace copy (--packages-skip) and a copy that
+# an earlier build installed is removed, so the install's own is the one found. AGV_WS_SKIP names
+# the skipped packages for tests/test_workspace.py.
+_agv_provided_outside() {
+  local pkg=$1 dir IFS=:
+  for dir in ${AMENT_PREFIX_PATH:-} "$VENV"; do
+    case "$dir" in '' | "$WS"/*) continue ;; esac
+    [ -e "$dir/share/ament_index/resource_index/packages/$pkg" ] && return 0
+  done
+  for dir in ${PYTHONPATH:-} "$VENV"/lib/python3*/site-packages; do
+    case "$dir" in '' | "$WS"/*) continue ;; esac
+    [ -f "$dir/$pkg/__init__.py" ] && return 0
+  done
+  return 1
+}
+
 _agv_build() {
-  local want have
+  local want have skip='' pkg
+  _agv_provided_outside tf2_msgs && skip='tf2_msgs'
+  AGV_WS_SKIP=$skip
+  export AGV_WS_SKIP
   want=$( (cd "$WS/src" && find . -type f ! -name '*.pyc' ! -path '*/__pycache__/*' -print0 \
-    | sort -z | xargs -0 sha256sum) | sha256sum | cut -d' ' -f1)
+    | sort -z | xargs -0 sha256sum; echo "skip: $skip") | sha256sum | cut -d' ' -f1)
   have=$(cat "$WS/install/.agv-stamp" 2>/dev/null || true)
   [ "$want" = "$have" ] && [ -f "$WS/install/setup.bash" ] && return 0
-  echo "scripts: colcon build of $WS" >&2
-  (cd "$WS" && "$VENV/bin/colcon" build --event-handlers console_cohesion- summary- \
-      >"$WS/build.log" 2>&1) \
+  echo "scripts: colcon build of $WS${skip:+ (skipping $skip: provided by the ROS install)}" >&2
+  for pkg in $skip; do rm -rf "${WS:?}/install/$pkg"; done
+  # The venv is a ROS prefix too: ament_cmake finds the rosidl typesupports through the ament index
+  # of AMENT_PREFIX_PATH, which the wheels do not set.
+  (cd "$WS" && AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VENV" \
+      "$VENV/bin/colcon" build --event-handlers console_cohesion- summary- \
+      ${skip:+--packages-skip $skip} >"$WS/build.log" 2>&1) \
     || { cat "$WS/build.log" >&2; echo "scripts: colcon build failed" >&2; return 1; }
   echo "$want" > "$WS/install/.agv-stamp"
 }

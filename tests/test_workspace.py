@@ -36,7 +36,11 @@ EXPECTED = {
     'agv_follower': set(),
     'agv_bag': {'recorder', 'player', 'bag_repair'},
     'agv_eval': {'evaluate', 'run_logger', 'tune'},
+    'tf2_msgs': set(),  # ament_cmake: the interfaces only
 }
+# Packages that scripts/_env.sh leaves to a ROS install that provides them (tf2_msgs where
+# /opt/ros/jazzy is sourced); the fresh build here skips them too.
+SKIP = os.environ.get('AGV_WS_SKIP', '').split()
 
 
 @pytest.fixture(scope='module')
@@ -44,6 +48,9 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A fresh colcon build of ros2_ws/src into a temporary build and install base."""
     base = tmp_path_factory.mktemp('ws')
     colcon = shutil.which('colcon', path=str(VENV_BIN)) or 'colcon'
+    # As scripts/_env.sh does: the venv's ament index holds the rosidl typesupports for tf2_msgs.
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    env = dict(os.environ, AMENT_PREFIX_PATH=os.pathsep.join([*prefixes, str(VENV_BIN.parent)]))
     proc = subprocess.run(
         [
             colcon,
@@ -59,11 +66,13 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
             '--event-handlers',
             'console_cohesion-',
             'summary-',
+            *(['--packages-skip', *SKIP] if SKIP else []),
         ],
         cwd=base,
+        env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=600,
         check=False,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -85,12 +94,33 @@ def _run(install: Path, command: str, timeout: float = 60.0) -> subprocess.Compl
 
 def test_colcon_installs_every_executable_under_lib_pkg(install: Path) -> None:
     for pkg, exes in EXPECTED.items():
+        if pkg in SKIP:
+            assert not (install / pkg).exists()
+            continue
         lib = install / pkg / 'lib' / pkg
         found = {p.name for p in lib.iterdir() if os.access(p, os.X_OK)} if lib.is_dir() else set()
         assert exes <= found, f'{pkg}: missing {exes - found}'
         assert (install / pkg / 'share' / pkg / 'package.xml').is_file()
         marker = install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg
         assert marker.is_file()
+
+
+def test_the_tf2_msgs_interfaces_are_generated_for_python_and_the_typesupports(
+    install: Path,
+) -> None:
+    if 'tf2_msgs' in SKIP:
+        pytest.skip('tf2_msgs comes from the ROS install')
+    prefix = install / 'tf2_msgs'
+    site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
+    py = site / 'site-packages' / 'tf2_msgs'
+    for module in ('msg/_tf_message.py', 'msg/_tf2_error.py', 'srv/_frame_graph.py'):
+        assert (py / module).is_file(), module
+    assert (py / 'action' / '_lookup_transform.py').is_file()
+    for ts in ('c', 'fastrtps_c', 'introspection_c'):
+        assert (prefix / 'lib' / f'libtf2_msgs__rosidl_typesupport_{ts}.so').is_file(), ts
+    assert (prefix / 'share' / 'tf2_msgs' / 'msg' / 'TFMessage.msg').read_text() == (
+        'geometry_msgs/TransformStamped[] transforms\n'
+    )
 
 
 def test_the_runner_resolves_pairs_through_the_ament_index(install: Path) -> None:
