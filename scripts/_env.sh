@@ -42,12 +42,12 @@ _agv_venv() {
 }
 
 # tf2_msgs has no wheel, so the workspace builds its interface package (ros2_ws/src/tf2_msgs, an
-# ament_cmake package: a C build of about a minute, then only when ros2_ws/src changes). Where a ROS
-# install already provides tf2_msgs (/opt/ros/jazzy or another underlay sourced before this script,
-# so a prefix in AMENT_PREFIX_PATH outside this workspace has it in its ament index, or its module
-# is on PYTHONPATH or in the venv), colcon skips the workspace copy (--packages-skip) and a copy that
-# an earlier build installed is removed, so the install's own is the one found. AGV_WS_SKIP names
-# the skipped packages for tests/test_workspace.py.
+# ament_cmake package: a C build of 1-2 minutes on 2 cores, redone only when ros2_ws/src changes).
+# Where a ROS install already provides tf2_msgs (/opt/ros/jazzy or another underlay sourced before
+# this script, so a prefix in AMENT_PREFIX_PATH outside this workspace has it in its ament index,
+# or its module is on PYTHONPATH or in the venv), colcon skips the workspace copy (--packages-skip)
+# and a copy that an earlier build installed is removed, so the install's own is the one found.
+# AGV_WS_SKIP names the skipped packages for tests/test_workspace.py.
 _agv_provided_outside() {
   local pkg=$1 dir IFS=:
   for dir in ${AMENT_PREFIX_PATH:-} "$VENV"; do
