@@ -9,10 +9,11 @@ from __future__ import annotations
 from geometry_msgs.msg import TransformStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosbags.typesys import Stores, get_typestore
-from rosgraph import ros_graph
 from tf2_msgs.action import LookupTransform
 from tf2_msgs.msg import TF2Error, TFMessage
 from tf2_msgs.srv import FrameGraph
+
+from agv_common.testing import ros_graph
 
 
 def _transform(parent: str, child: str, x: float) -> TransformStamped:
