@@ -36,6 +36,7 @@ EXPECTED = {
     'agv_follower': set(),
     'agv_bag': {'recorder', 'player', 'bag_repair'},
     'agv_eval': {'evaluate', 'run_logger', 'tune'},
+    'agv_view': {'foxglove_view'},
 }
 
 
