@@ -198,6 +198,10 @@ class FoxgloveViewNode(Node):
     def _now_ns(self) -> int:
         return int(self.get_clock().now().nanoseconds)
 
+    def _wanted(self, topic: str) -> bool:
+        """Whether a client subscribes to ``topic``: nothing is drawn or encoded for nobody."""
+        return bool(self.ch[topic].has_sinks())
+
     def _log(self, topic: str, msg: Any, stamp_ns: int) -> None:
         ch = self.ch[topic]
         if isinstance(msg, dict):
@@ -208,13 +212,18 @@ class FoxgloveViewNode(Node):
     # --- periodic scenes --------------------------------------------------------------------
 
     def _send_course(self) -> None:
-        if self.course is not None:
+        if self.course is not None and self._wanted('/scene/course'):
             now = self._now_ns()
             self._log('/scene/course', course_scene(self.course_geo, now), now)
 
     def _send_scene(self) -> None:
         cfg = self.cfg
         now = self._now_ns()
+        if self._truth_wall == -math.inf and not self._odom_seen and self._wanted('/tf'):
+            # No pose yet: the sensor frames alone, so the scene shows the cart at the origin.
+            self._log('/tf', frame_transforms(now, None, self.mounts), now)
+        if not self._wanted('/scene/cart'):
+            return
         cones = [SonarCone(n, self._ranges[n], cfg.sonar_fov_rad) for n in cfg.sonar_names]
         fresh = time.monotonic() - self._tracker_wall <= TRACKER_STALE_S
         tracker = (self._tracker_points, self._tracker_fit, self._tracker_frame) if fresh else None
@@ -227,9 +236,6 @@ class FoxgloveViewNode(Node):
             now,
         )
         self._log('/scene/cart', scene, now)
-        if self._truth_wall == -math.inf and not self._odom_seen:
-            # No pose yet: the sensor frames alone, so the scene shows the cart at the origin.
-            self._log('/tf', frame_transforms(now, None, self.mounts), now)
 
     # --- callbacks ----------------------------------------------------------------------------
 
@@ -242,7 +248,10 @@ class FoxgloveViewNode(Node):
                 p.position.x, p.position.y, yaw_of(p.orientation)
             )
             stamp = _ns(msg.header.stamp)
-            self._log('/plot/errors', plots.errors_record(stamp * 1e-9, cross, heading, arc), stamp)
+            if self._wanted('/plot/errors'):
+                self._log(
+                    '/plot/errors', plots.errors_record(stamp * 1e-9, cross, heading, arc), stamp
+                )
 
     def _on_odom(self, msg: Odometry) -> None:
         self._odom_seen = True
@@ -253,10 +262,10 @@ class FoxgloveViewNode(Node):
         stamp = _ns(msg.header.stamp)
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         frame = msg.header.frame_id or 'odom'
-        self._log(
-            topic, PoseInFrame(timestamp=timestamp(stamp), frame_id=frame, pose=_pose(p, q)), stamp
-        )
-        if tf:
+        if self._wanted(topic):
+            pose = PoseInFrame(timestamp=timestamp(stamp), frame_id=frame, pose=_pose(p, q))
+            self._log(topic, pose, stamp)
+        if tf and self._wanted('/tf'):
             base = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
             self._log('/tf', frame_transforms(stamp, base, self.mounts), stamp)
 
@@ -265,6 +274,8 @@ class FoxgloveViewNode(Node):
         self._tracker_points = pts
         self._tracker_frame = msg.header.frame_id or 'base_link'
         self._tracker_wall = time.monotonic()
+        if not self._wanted('/camera/windows'):
+            return
         stamp = _ns(msg.header.stamp)
         ann = window_annotations(
             self.camera, pts, self.cfg.window_width_px, self.cfg.window_height_px, stamp
@@ -293,6 +304,8 @@ class FoxgloveViewNode(Node):
         self._log('/plot/sonar', {'t_s': stamp * 1e-9, **self._ranges}, stamp)
 
     def _on_image(self, topic: str, msg: Image) -> None:
+        if not self._wanted(topic):
+            return
         wall = time.monotonic()
         if wall - self._image_wall.get(topic, -math.inf) < 1.0 / self.cfg.image_max_rate_hz:
             self.counters['images_dropped'] += 1

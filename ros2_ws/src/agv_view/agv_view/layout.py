@@ -52,7 +52,22 @@ def build_layout() -> fl.Layout:
     speeds and the supervisor's class."""
     scene = fl.ThreeDeePanel(
         title='scene',
-        config=fl.ThreeDeeConfig(follow_tf='base_link', follow_mode='follow-position'),
+        config=fl.ThreeDeeConfig(
+            follow_tf='base_link',
+            follow_mode='follow-position',
+            camera_state=fl.ThreeDeeCameraState(distance=18.0, phi=50.0, perspective=True),
+            layers={'grid': fl.BaseRendererGridLayerSettings()},
+            topics={
+                '/scene/course': fl.BaseRendererSceneUpdateTopicSettings(visible=True),
+                '/scene/cart': fl.BaseRendererSceneUpdateTopicSettings(visible=True),
+                '/pose/ground_truth': fl.BaseRendererPoseTopicSettings(
+                    visible=True, type='arrow', color='#3080ff'
+                ),
+                '/pose/odom': fl.BaseRendererPoseTopicSettings(
+                    visible=True, type='arrow', color='#ff8030'
+                ),
+            },
+        ),
     )
     image = fl.ImagePanel(
         title='camera and tracker windows',
