@@ -118,6 +118,21 @@ def _inputs(now_ns: int) -> dict[str, tuple[type, Any, Any]]:
     return out
 
 
+def _cart_complete(scene: Any) -> bool:
+    """A cart scene drawn after every sonar reading and the tracker's points came in (the scene
+    timer may fire before the view has heard them)."""
+    by_id = {e.id: e for e in scene.entities}
+    heard = [by_id[f'sonar/{n}'].texts[0].text.endswith(' m') for n in NAMES[1:]]
+    return len(by_id['tracker'].spheres) == 3 and all(heard)
+
+
+# Channels whose first messages may predate the inputs: the first message that shows them all.
+COMPLETE = {
+    '/scene/cart': _cart_complete,
+    '/tf': lambda m: any(t.child_frame_id == 'base_link' for t in m.transforms),
+}
+
+
 def _recv(ws: ClientConnection, timeout_s: float) -> str | bytes | None:
     try:
         return ws.recv(timeout=timeout_s)
@@ -201,9 +216,11 @@ def test_a_websocket_client_sees_every_channel_and_decodes_one_message_of_each(
                 c = by_sub[sub_id]
                 if c['topic'] in got:
                     continue
-                got[c['topic']] = decode_payload(
+                msg = decode_payload(
                     c['encoding'], c['schemaName'], c.get('schema', ''), frame[13:]
                 )
+                if COMPLETE.get(c['topic'], lambda _: True)(msg):
+                    got[c['topic']] = msg
                 assert log_time >= 0
 
     _check_messages(got)
@@ -211,12 +228,19 @@ def test_a_websocket_client_sees_every_channel_and_decodes_one_message_of_each(
 
 def _check_messages(got: dict[str, Any]) -> None:
     tf = {(t.parent_frame_id, t.child_frame_id): t for t in got['/tf'].transforms}
+    truth = load_course(find_course('curved')).world.line.points[0]
+    base = tf['odom', 'base_link'].translation
+    assert math.hypot(base.x - truth[0], base.y - truth[1]) == pytest.approx(OFFSET_M, abs=0.02)
     assert {f'sonar_{n}_link' for n in NAMES} | {'camera_optical_link'} <= {c for _, c in tf}
     course = {e.id: e for e in got['/scene/course'].entities}
     assert set(course) == {'course/line', 'course/lane', 'course/obstacles'}
     assert len(course['course/line'].lines[0].points) > 100
     cart = {e.id: e for e in got['/scene/cart'].entities}
     assert {'cart/footprint', 'tracker', *(f'sonar/{n}' for n in NAMES)} <= set(cart)
+    assert len(cart['tracker'].spheres) == 3 and cart['tracker'].frame_id == 'base_link'
+    lengths = [cart[f'sonar/{n}'].cylinders[0].size.z for n in NAMES]
+    assert lengths == pytest.approx([10.7, 2.0, 3.0, 4.0, 5.0, 6.0])  # no echo: the full cone
+    assert cart['sonar/left_front'].texts[0].text == 'left_front: 2.00 m'
     assert got['/pose/ground_truth'].frame_id == 'odom'
     assert got['/pose/odom'].frame_id == 'odom'
     for topic, shape in (('/camera/image', (48, 64)), ('/camera/debug_image', (48, 64, 3))):
