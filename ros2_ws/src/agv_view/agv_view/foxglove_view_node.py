@@ -5,7 +5,8 @@ Channels (``agv_view.layout.CHANNELS``): ``/tf`` (the frame tree, ``agv_view.fra
 ``/scene/course`` (line, lane edges, obstacles of the ``course`` parameter's course, sent again
 every ``course_period_s`` for clients that join late), ``/scene/cart`` (footprint, sonar cones with
 their ranges, the tracker's window ground points and fitted line, every ``scene_period_s``),
-``/pose/*``, ``/camera/image`` with ``/camera/windows`` (the windows drawn over it),
+``/pose/*``, ``/camera/image`` with ``/camera/windows`` (the windows drawn over it) and
+``/camera/calibration``,
 ``/camera/debug_image`` (the tracker's own drawing, when it publishes ``line/debug_image``) and the
 JSON plots ``/plot/*``. The node only listens: it runs beside a live graph or ``scripts/replay``
 (with ``use_sim_time``, messages carry the /clock time of the run). All drawing is in the rclpy-free
@@ -24,6 +25,7 @@ import foxglove
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from foxglove.channels import (
+    CameraCalibrationChannel,
     CompressedImageChannel,
     FrameTransformsChannel,
     ImageAnnotationsChannel,
@@ -48,8 +50,8 @@ from agv_sim.camera import CameraConfig, PinholeCamera
 from agv_view import plots
 from agv_view.config import ViewConfig
 from agv_view.errors import ViewError
-from agv_view.frames import frame_transforms, mounts
-from agv_view.images import image_message, window_annotations
+from agv_view.frames import CAMERA_FRAME, frame_transforms, mounts
+from agv_view.images import camera_calibration, image_message, window_annotations
 from agv_view.layout import CHANNELS
 from agv_view.scene import (
     SonarCone,
@@ -140,6 +142,7 @@ class FoxgloveViewNode(Node):
             '/pose/odom': PoseInFrameChannel('/pose/odom', context=ctx),
             '/camera/image': image_channel('/camera/image', context=ctx),
             '/camera/windows': ImageAnnotationsChannel('/camera/windows', context=ctx),
+            '/camera/calibration': CameraCalibrationChannel('/camera/calibration', context=ctx),
             '/camera/debug_image': image_channel('/camera/debug_image', context=ctx),
         }
         for topic, (name, schema) in plots.SCHEMAS.items():
@@ -318,7 +321,7 @@ class FoxgloveViewNode(Node):
                 msg.height,
                 msg.step,
                 bytes(msg.data),
-                msg.header.frame_id or 'camera_optical_link',
+                msg.header.frame_id or CAMERA_FRAME,
                 stamp,
                 self.cfg.image_format,
                 self.cfg.jpeg_quality,
@@ -330,6 +333,11 @@ class FoxgloveViewNode(Node):
         self._image_wall[topic] = wall
         self.counters['images_sent'] += 1
         self._log(topic, out, stamp)
+        if topic == '/camera/image' and self._wanted('/camera/calibration'):
+            cal = camera_calibration(
+                self.camera, msg.width, msg.height, msg.header.frame_id or CAMERA_FRAME, stamp
+            )
+            self._log('/camera/calibration', cal, stamp)
 
     def _on_joints(self, msg: JointState) -> None:
         stamp = _ns(msg.header.stamp)

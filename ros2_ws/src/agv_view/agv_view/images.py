@@ -14,6 +14,7 @@ import math
 import cv2
 import numpy as np
 from foxglove.messages import (
+    CameraCalibration,
     CircleAnnotation,
     Color,
     CompressedImage,
@@ -30,7 +31,7 @@ from agv_sim.camera import PinholeCamera
 from agv_view.errors import ViewError
 from agv_view.scene import timestamp
 
-__all__ = ['image_message', 'to_array', 'window_annotations']
+__all__ = ['camera_calibration', 'image_message', 'to_array', 'window_annotations']
 
 _CHANNELS = {'mono8': 1, 'rgb8': 3, 'bgr8': 3, 'rgba8': 4, 'bgra8': 4}
 WINDOW_COLOUR = Color(r=0.0, g=1.0, b=0.3, a=1.0)
@@ -89,6 +90,26 @@ def image_message(
         msg = f'JPEG encoding of a {encoding} {width}x{height} image failed'
         raise ViewError(msg)
     return CompressedImage(timestamp=ts, frame_id=frame_id, data=buf.tobytes(), format='jpeg')
+
+
+def camera_calibration(
+    camera: PinholeCamera, width: int, height: int, frame_id: str, stamp_ns: int
+) -> CameraCalibration:
+    """The camera model's intrinsics for an image of ``width`` x ``height``, with no distortion:
+    the Image panel draws the 3D scene over the image with it, the 3D panel the camera."""
+    k = [float(v) for v in camera.K.ravel()]
+    p = [k[0], k[1], k[2], 0.0, k[3], k[4], k[5], 0.0, k[6], k[7], k[8], 0.0]
+    return CameraCalibration(
+        timestamp=timestamp(stamp_ns),
+        frame_id=frame_id,
+        width=width,
+        height=height,
+        distortion_model='plumb_bob',
+        D=[0.0] * 5,
+        K=k,
+        R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        P=p,
+    )
 
 
 def window_annotations(

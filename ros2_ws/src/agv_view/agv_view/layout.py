@@ -25,6 +25,7 @@ CHANNELS = {
     '/pose/odom': 'foxglove.PoseInFrame',
     '/camera/image': 'foxglove.CompressedImage',
     '/camera/windows': 'foxglove.ImageAnnotations',
+    '/camera/calibration': 'foxglove.CameraCalibration',
     '/camera/debug_image': 'foxglove.CompressedImage',
     '/plot/errors': 'agv_view.TrackingErrors',
     '/plot/wheels': 'agv_view.WheelSpeeds',
@@ -74,6 +75,7 @@ def build_layout() -> fl.Layout:
         config=fl.ImageConfig(
             image_mode=fl.ImageModeConfig(
                 image_topic='/camera/image',
+                calibration_topic='/camera/calibration',
                 annotations={'/camera/windows': fl.ImageAnnotationSettings(visible=True)},
             ),
         ),

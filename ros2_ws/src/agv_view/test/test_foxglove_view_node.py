@@ -249,6 +249,9 @@ def _check_messages(got: dict[str, Any]) -> None:
         decoded = cv2.imdecode(np.frombuffer(img.data, np.uint8), cv2.IMREAD_UNCHANGED)
         assert decoded.shape == shape
     assert len(got['/camera/windows'].points) == 3  # one box per window ground point
+    cal = got['/camera/calibration']
+    assert (cal.width, cal.height, cal.frame_id) == (64, 48, 'camera_optical_link')
+    assert cal.K[0] == pytest.approx(500.0)
     errors = got['/plot/errors']
     assert errors['cross_track_m'] == pytest.approx(OFFSET_M, abs=0.02)
     assert abs(errors['heading_error_deg']) < 2.0

@@ -19,7 +19,7 @@ from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
 from agv_view import plots
 from agv_view.errors import ViewError
 from agv_view.frames import CAMERA_FRAME, frame_transforms, mounts, quaternion_of_matrix
-from agv_view.images import image_message, to_array, window_annotations
+from agv_view.images import camera_calibration, image_message, to_array, window_annotations
 from agv_view.layout import CHANNELS, layout_json
 from agv_view.scene import (
     SonarCone,
@@ -144,6 +144,13 @@ def test_images_become_jpeg_or_raw_and_bad_layouts_say_why() -> None:
         to_array('yuv422', 2, 2, 4, bytes(8))
     with pytest.raises(ViewError, match='do not fit'):
         to_array('mono8', 4, 4, 4, bytes(8))
+
+
+def test_the_calibration_carries_the_camera_models_intrinsics() -> None:
+    cal = decode(camera_calibration(PinholeCamera(CameraConfig()), 640, 480, CAMERA_FRAME, 1))
+    assert (cal.width, cal.height, cal.frame_id) == (640, 480, CAMERA_FRAME)
+    assert list(cal.K) == [500.0, 0.0, 319.5, 0.0, 500.0, 239.5, 0.0, 0.0, 1.0]
+    assert list(cal.P)[:4] == [500.0, 0.0, 319.5, 0.0] and list(cal.D) == [0.0] * 5
 
 
 def test_window_annotations_project_ground_points_into_the_image() -> None:
