@@ -23,6 +23,7 @@ from rosgraph import Graph, ros_graph
 from sensor_msgs.msg import Image, JointState, Range
 from websockets.sync.client import ClientConnection, connect
 
+from agv_common.errors import ConfigError
 from agv_eval.course import find_course, load_course
 from agv_sonar.layout import NAMES
 from agv_view.foxglove_view_node import FoxgloveViewNode
@@ -264,3 +265,21 @@ def _check_messages(got: dict[str, Any]) -> None:
     assert got['/plot/cmd_vel']['linear_mps'] == pytest.approx(1.2)
     assert got['/plot/line']['distance_m'] == pytest.approx(-OFFSET_M)
     assert set(got['/plot/sonar']) >= {'t_s'}
+
+
+@pytest.mark.parametrize(
+    ('name', 'value', 'match'),
+    [
+        ('course', 'no_such_course', "no course 'no_such_course'"),
+        ('image_format', 'png', "'image_format' must be 'jpeg' or 'raw'"),
+        ('sonar_names', ['only_one'], 'same length'),
+    ],
+)
+def test_a_bad_parameter_stops_the_view_with_a_config_error(
+    graph: Graph, name: str, value: Any, match: str
+) -> None:
+    with pytest.raises(ConfigError, match=match):
+        FoxgloveViewNode(
+            context=graph.context,
+            parameter_overrides=[Parameter('port', value=0), Parameter(name, value=value)],
+        )
