@@ -3,16 +3,19 @@ connects, the advertised channels checked, and one message of each channel decod
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import struct
 import time
 from collections.abc import Iterator
+from pathlib import Path as FilePath
 from typing import Any
 
 import cv2
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from fgdecode import decode_payload
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, Twist
@@ -26,6 +29,7 @@ from websockets.sync.client import ClientConnection, connect
 from agv_common.errors import ConfigError
 from agv_eval.course import find_course, load_course
 from agv_sonar.layout import NAMES
+from agv_view.config import ViewConfig
 from agv_view.foxglove_view_node import FoxgloveViewNode
 from agv_view.layout import CHANNELS
 from agv_view.plots import CLASSES
@@ -283,3 +287,18 @@ def test_a_bad_parameter_stops_the_view_with_a_config_error(
             context=graph.context,
             parameter_overrides=[Parameter('port', value=0), Parameter(name, value=value)],
         )
+
+
+def test_the_shipped_params_file_loads_and_matches_the_defaults(graph: Graph) -> None:
+    params_file = FilePath(__file__).resolve().parents[1] / 'config' / 'foxglove_view.yaml'
+    doc = yaml.safe_load(params_file.read_text(encoding='utf-8'))
+    assert doc['foxglove_view']['ros__parameters'] == dataclasses.asdict(ViewConfig())
+    view = graph.add(
+        FoxgloveViewNode(
+            context=graph.context,
+            cli_args=['--ros-args', '--params-file', str(params_file)],
+            parameter_overrides=[Parameter('port', value=0)],
+        )
+    )
+    assert view.cfg == dataclasses.replace(ViewConfig(), port=0)
+    assert view.course is None and view.port > 0
