@@ -38,6 +38,7 @@ EXPECTED = {
     'agv_follower': set(),
     'agv_bag': {'recorder', 'player', 'bag_repair'},
     'agv_eval': {'evaluate', 'run_logger', 'tune'},
+    'agv_view': {'foxglove_view'},
     'tf2_msgs': set(),  # ament_cmake: the interfaces only
 }
 # Packages that scripts/_env.sh leaves to a ROS install that provides them (tf2_msgs where
