@@ -1,8 +1,9 @@
 """Parameters of the ``foxglove_view`` node (defaults: config/foxglove_view.yaml).
 
-The geometry defaults are the project's own: the sonar layout (``agv_sonar.layout``), the camera
-mount and intrinsics of ``agv_sim.camera.CameraConfig``, the body of ``agv_eval.metrics`` and the
-tracker's window size, so the view draws what the stack uses unless a params file says otherwise.
+The geometry defaults are the project's own: the sonar layout and the camera mount, both from the
+cart's URDF (``agv_description``), the intrinsics of ``agv_sim.camera.CameraConfig``, the body
+of ``agv_eval.metrics`` and the tracker's window size, so the view draws what the stack uses
+unless a params file says otherwise.
 """
 
 from __future__ import annotations
@@ -10,9 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from agv_common.config import param
+from agv_description.cart import default_description
 from agv_eval.metrics import BODY_HALF_LENGTH_M, BODY_HALF_WIDTH_M
 from agv_sim.camera import CameraConfig
-from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
+from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, MOUNT_Z_M, NAMES
 
 __all__ = ['ViewConfig']
 
@@ -42,12 +44,13 @@ class ViewConfig:
     image_max_rate_hz: float = param(
         15.0, 'camera images sent at most this often per topic [Hz of wall time]', 0.1, 240.0
     )
+    use_stamped: bool = param(True, 'cmd_vel is geometry_msgs/TwistStamped; false: Twist')
     sonar_names: list[str] = param(
         NAMES, 'transducer names, left to right; topics sonar/<name>, frames sonar_<name>_link'
     )
     sonar_mount_x_m: list[float] = param(MOUNT_X_M, 'x of each transducer in base_link [m]', -5, 5)
     sonar_mount_y_m: list[float] = param(MOUNT_Y_M, 'y of each transducer in base_link [m]', -5, 5)
-    sonar_mount_z_m: list[float] = param([0.5] * 6, 'height of each transducer [m]', 0.0, 5.0)
+    sonar_mount_z_m: list[float] = param(MOUNT_Z_M, 'height of each transducer [m]', 0.0, 5.0)
     sonar_mount_yaw_rad: list[float] = param(
         MOUNT_YAW_RAD, 'yaw of each transducer, CCW from base_link x [rad]', -3.1416, 3.1416
     )
@@ -65,7 +68,9 @@ class ViewConfig:
     window_height_px: int = param(40, 'tracker window height drawn on the image [px]', 1, 4096)
     body_half_length_m: float = param(BODY_HALF_LENGTH_M, 'cart body half length [m]', 0.1, 10)
     body_half_width_m: float = param(BODY_HALF_WIDTH_M, 'cart body half width [m]', 0.1, 10)
-    wheel_radius_m: float = param(0.23, 'wheel radius, for wheel speeds in m/s [m]', 0.01, 2.0)
+    wheel_radius_m: float = param(
+        default_description().wheel_radius_m, 'wheel radius, for wheel speeds in m/s [m]', 0.01, 2.0
+    )
     supervisor_status: str = param(
         'supervisor', "diagnostic status name (after '<node>: ') that carries the situation"
     )

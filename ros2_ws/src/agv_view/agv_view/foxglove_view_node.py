@@ -41,6 +41,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image, JointState, Range
 
+from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
 from agv_common.transforms import yaw_of
@@ -189,7 +190,7 @@ class FoxgloveViewNode(Node):
         )
         self.create_subscription(JointState, 'joint_states', self._on_joints, 10)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        subscribe_cmd_vel(self, cfg.use_stamped, self._on_cmd)
         # Wall-time timers: the scene keeps coming while a bag is paused or sim time stalls.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._scene_timer = self.create_timer(cfg.scene_period_s, self._send_scene, clock=steady)

@@ -14,17 +14,8 @@ foxglove_view:
     jpeg_quality: 80
     image_max_rate_hz: 15.0    # camera_sim renders 30 Hz; every other frame is plenty to watch
     sonar_names: [left_corner, left_front, center_left, center_right, right_front, right_corner]
-    sonar_mount_x_m: [1.15, 1.2, 1.2, 1.2, 1.2, 1.15]
-    sonar_mount_y_m: [0.58, 0.35, 0.12, -0.12, -0.35, -0.58]
-    sonar_mount_z_m: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]
-    sonar_mount_yaw_rad: [1.0472, 0.3491, 0.0, 0.0, -0.3491, -1.0472]
     sonar_fov_rad: 0.5236      # 30 degree cones
     sonar_max_range_m: 10.7    # the cone drawn (faint) for no echo
-    camera_mount_x_m: 0.5
-    camera_mount_y_m: 0.0
-    camera_mount_z_m: 1.5
-    camera_tilt_deg: 45.0
-    camera_yaw_deg: 0.0
     camera_focal_px: 500.0
     camera_cx_px: 319.5
     camera_cy_px: 239.5
@@ -32,5 +23,4 @@ foxglove_view:
     window_height_px: 40
     body_half_length_m: 1.2
     body_half_width_m: 0.6
-    wheel_radius_m: 0.23       # galil_servo kinematics.wheel_radius_m
     supervisor_status: supervisor

@@ -18,7 +18,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from fgdecode import decode_payload
-from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, Twist
+from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -117,9 +117,9 @@ def _inputs(now_ns: int) -> dict[str, tuple[type, Any, Any]]:
         ),
     ]
     out['/diagnostics'] = (DiagnosticArray, diag, 10)
-    tw = Twist()
-    tw.linear.x, tw.angular.z = 1.2, -0.3
-    out['cmd_vel'] = (Twist, tw, 10)
+    tw = TwistStamped()
+    tw.twist.linear.x, tw.twist.angular.z = 1.2, -0.3
+    out['cmd_vel'] = (TwistStamped, tw, 10)
     return out
 
 
