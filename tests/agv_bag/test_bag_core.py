@@ -11,9 +11,16 @@ from mcap.reader import make_reader
 from rosbags.interfaces import QosLiveliness
 from rosbags.rosbag2 import Reader
 
-from agv_bag.bagfile import BagWriter, bag_info, make_qos, read_bag
+from agv_bag.bagfile import BagWriter, Record, bag_info, make_qos, read_bag
 from agv_bag.errors import BagError, CorruptRecordError, RepairError, UnknownTypeError
-from agv_bag.playback import Playback, PlayerConfig, parse_remaps
+from agv_bag.playback import (
+    Lockstep,
+    Playback,
+    PlayerConfig,
+    clock_record_ns,
+    parse_lockstep,
+    parse_remaps,
+)
 from agv_bag.recorder import RecorderConfig, resolve_types
 from agv_bag.repair import repair
 from agv_bag.serde import decode, encode
@@ -169,6 +176,54 @@ def test_playback_start_offset_loop_and_remap(tmp_path: Path) -> None:
     assert pb.topic_out('cmd_vel') == 'replay/cmd_vel'
     with pytest.raises(BagError, match="'from:=to'"):
         parse_remaps(['cmd_vel'])
+
+
+def _clock_record(t_ns: int) -> Record:
+    from rosgraph_msgs.msg import Clock
+
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = divmod(t_ns, 10**9)
+    return Record(t_ns, '/clock', 'rosgraph_msgs/msg/Clock', encode(c))
+
+
+def test_lockstep_holds_the_clock_at_each_unanswered_tick() -> None:
+    assert parse_lockstep(['', 'cmd_vel geometry_msgs/msg/Twist 0.05']) == {
+        '/cmd_vel': ('geometry_msgs/msg/Twist', 50_000_000)
+    }
+    with pytest.raises(BagError, match='PERIOD_S'):
+        parse_lockstep(['cmd_vel geometry_msgs/msg/Twist'])
+    gate = Lockstep({'/cmd_vel': 50_000_000}, timeout_ns=10**9, start_clock_ns=0)
+    assert gate.limit(40_000_000, 0) == 50_000_000  # the first tick: 0.05 s
+    assert gate.limit(60_000_000, 0) == 50_000_000 and gate.waits == 1  # there: waiting
+    gate.heard('/cmd_vel', 60_000_000)  # answered at the 0.06 s sim step
+    assert gate.limit(60_000_000, 1) == 100_000_000 and gate.waits == 1
+    gate.heard('/cmd_vel', 100_000_000)
+    assert gate.limit(100_000_000, 1) == 150_000_000
+    # Silent for the timeout at one tick: left out until it answers again.
+    assert gate.limit(160_000_000, 2) == 150_000_000
+    assert gate.limit(160_000_000, 2 + 10**9) is None
+    assert gate.timeouts == {'/cmd_vel': 1}
+    gate.heard('/cmd_vel', 170_000_000)
+    assert gate.limit(170_000_000, 3 + 10**9) == 200_000_000
+
+
+def test_playback_holds_and_stops_at_a_recorded_clock_tick(tmp_path: Path) -> None:
+    pb = _playback(tmp_path)  # cmd_vel at 1.0, 1.1, ... 1.9 s
+    pb.start(0)
+    pb.hold(500_000_000, 1_200_000_000)  # 0.5 s of wall asks for bag 1.5 s: held at 1.2 s
+    assert pb.bag_time(500_000_000) == 1_200_000_000
+    assert [r.t_ns for r in pb.due(500_000_000)] == [1_000_000_000, 1_100_000_000, 1_200_000_000]
+    assert pb.bag_time(600_000_000) == 1_300_000_000  # resumes with the recorded spacing
+
+    recs = [_clock_record(t) for t in (0, 20_000_000, 40_000_000, 60_000_000, 80_000_000)]
+    assert clock_record_ns(recs[3].data) == 60_000_000
+    cfg = PlayerConfig(bag='unused', publish_clock=False)
+    pb = Playback(cfg, 0, lambda _s: iter(recs))
+    pb.start(0)
+    # The tick at 0.05 s: the 0.06 s clock is the last one played, and bag time holds there.
+    assert [r.t_ns for r, _ in pb.due_clocked(10**9, 50_000_000)] == [r.t_ns for r in recs[:4]]
+    assert pb.bag_time(10**9) == 60_000_000
+    assert [r.t_ns for r, _ in pb.due_clocked(10**9 + 20_000_000)] == [80_000_000]
 
 
 def test_playback_ends_a_pass_at_damaged_storage(tmp_path: Path) -> None:

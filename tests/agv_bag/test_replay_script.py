@@ -1,10 +1,15 @@
 """scripts/record then scripts/replay, as a user runs them: the replayed controller, started with
-the run's parameters from the bag, commands what the recorded one did.
+the run's parameters from the bag, commands what the recorded one did, tick by tick, start-up
+included.
 
-Tolerance (docs/bags.md): after the first 2 s of sim time the replayed cmd_vel matches the
-recorded one to 0.02 m/s and 0.02 rad/s RMS; over the start-up the speed ramp may lead or lag by
-a control period or two, because which camera frame and sonar ranges reach a freshly started
-controller first depends on process start-up, not on the bag.
+The replay feeds the controller the recorded line and sonar ranges on the recorded /clock, in
+lockstep with its cmd_vel (docs/bags.md). Tolerance: every command within 0.03 m/s and
+0.05 rad/s of the recorded one, 0.01 RMS over the run (measured: 0.003 m/s and 0.006 rad/s at
+most, 0.0004 and 0.0009 RMS). What remains is which of two inputs recorded at the same 0.02 s sim
+step reached the recorded controller before its tick: the bag stamps receipt by the recorder, at
+the step's resolution. A start-up shifted by one control period, which the replay made before
+(its speed ramp then led by 0.05 m/s for 1.8 s, or by the whole ramp when the recorded controller
+waited for its first line), or a long control period after the replay was descheduled, fail.
 """
 
 from __future__ import annotations
@@ -91,15 +96,36 @@ def _record_and_replay(tmp_path: Path, domain: int) -> None:
     assert proc.returncode == 0, log[-2000:]
     assert len(recorded) > 100 and len(live) > 100, log[-2000:]
     rec, liv = np.array(recorded), np.array(live)
-    nearest = np.abs(liv[:, None, 0] - rec[None, :, 0]).argmin(axis=0)
-    err = liv[nearest, 1:] - rec[:, 1:]
-    settled = rec[:, 0] >= 2.0
-    rms = np.sqrt((err[settled] ** 2).mean(axis=0))
+    # Tick by tick: the k-th replayed command answers the k-th recorded tick. The recorded
+    # command is stamped when the recorder got it (up to two sim steps after its tick), so
+    # pairing by time would be ambiguous; a recorder that missed the first command or two shifts
+    # the pairing, hence the best of a few shifts.
+    err, shift = _paired(rec, liv)
+    rms = np.sqrt((err**2).mean(axis=0))
+    worst = np.abs(err).max(axis=0)
     bad = [
-        (round(t, 2), round(e[0], 3))
-        for t, e in zip(rec[:, 0], err, strict=True)
-        if abs(e[0]) > 0.02
+        (round(t, 2), round(r, 3), round(e[0], 3), round(e[1], 3))
+        for t, r, e in zip(rec[:, 0], rec[:, 1], err, strict=False)
+        if abs(e[0]) > 0.03 or abs(e[1]) > 0.05
     ]
-    assert rms[0] <= 0.02 and rms[1] <= 0.02, (rms, bad[:40])
+    assert len(err) >= len(rec) - 3, (len(rec), len(liv), shift)
+    assert worst[0] <= 0.03 and worst[1] <= 0.05, (worst, shift, bad[:40])
+    assert rms[0] <= 0.01 and rms[1] <= 0.01, (rms, shift, bad[:40])
     # The course's limit, from the bag: a controller on its defaults drives at up to 2.2 m/s.
     assert liv[:, 1].max() <= 1.8 + 1e-6
+
+
+def _paired(rec: np.ndarray, liv: np.ndarray) -> tuple[np.ndarray, int]:
+    """(live - recorded) of (speed, yaw rate) per tick, at the shift of up to 3 commands either
+    way that fits best, and that shift."""
+    best: tuple[float, np.ndarray, int] | None = None
+    for shift in range(-3, 4):
+        r = rec[max(0, -shift) :]
+        v = liv[max(0, shift) :]
+        n = min(len(r), len(v))
+        err = v[:n, 1:] - r[:n, 1:]
+        score = float(np.abs(err).sum(axis=1).mean())
+        if best is None or score < best[0]:
+            best = (score, err, shift)
+    assert best is not None
+    return best[1], best[2]

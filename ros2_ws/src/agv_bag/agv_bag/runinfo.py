@@ -6,7 +6,10 @@ replay that starts the controller with its defaults instead drives another run: 
 the course allowed 1.8, only 2 of 447 commands matched.
 
 ``python -m agv_bag.runinfo BAG`` prints one node a line, ``package executable -p name:=value
-...``, for scripts/replay; ``--run`` prints ``agv.run``.
+...``, for scripts/replay; ``--run`` prints ``agv.run``; ``--lockstep`` prints the controller's
+answer as the player's ``lockstep_topics`` entry (``cmd_vel TYPE PERIOD_S``: its rate and
+``use_stamped`` from its params file and the run's overrides), as cart_sim held it in the run;
+``--has-clock`` prints ``yes`` if the bag recorded ``/clock``.
 """
 
 from __future__ import annotations
@@ -20,7 +23,11 @@ from typing import Any
 from agv_bag.bagfile import bag_info
 from agv_bag.errors import BagError
 
-__all__ = ['custom_data', 'main', 'replay_launches']
+__all__ = ['PERCEPTION', 'controller_answer', 'custom_data', 'main', 'replay_launches']
+
+# The replayed nodes that are not the controller: their outputs are the controller's recorded
+# inputs, which the replay feeds it from the bag (scripts/replay).
+PERCEPTION = ('line_tracker',)
 
 
 def custom_data(bag: str | Path) -> dict[str, str]:
@@ -48,6 +55,27 @@ def replay_launches(bag: str | Path) -> list[dict[str, Any]]:
         raise BagError(msg) from None
 
 
+def controller_answer(launch: dict[str, Any], params: dict[str, Any]) -> str:
+    """``'cmd_vel TYPE PERIOD_S'`` of a controller ``launch`` (``replay_launches``) whose params
+    file holds ``params`` (its ``ros__parameters``): rate_hz 20 and Twist unless set."""
+    values = {**params, **launch['overrides']}
+    rate = float(values.get('rate_hz', 20.0))
+    if not rate > 0.0:
+        msg = f'{launch["executable"]}: rate_hz {rate} is not positive'
+        raise BagError(msg)
+    msgtype = 'TwistStamped' if values.get('use_stamped') else 'Twist'
+    return f'cmd_vel geometry_msgs/msg/{msgtype} {1.0 / rate:.9g}'
+
+
+def _params(package: str, executable: str) -> dict[str, Any]:
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory(package)) / 'config' / f'{executable}.yaml'
+    doc = yaml.safe_load(path.read_text()) or {}
+    return dict((doc.get(executable) or {}).get('ros__parameters') or {})
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if not args or args[0].startswith('-'):
@@ -56,6 +84,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if '--run' in args[1:]:
             print(custom_data(args[0]).get('agv.run', '{}'))
+            return 0
+        if '--has-clock' in args[1:]:
+            topics = {t.name for t in bag_info(args[0]).topics}
+            print('yes' if '/clock' in topics else 'no')
+            return 0
+        if '--lockstep' in args[1:]:
+            for n in replay_launches(args[0]):
+                if n['executable'] not in PERCEPTION:
+                    print(controller_answer(n, _params(n['package'], n['executable'])))
             return 0
         for n in replay_launches(args[0]):
             params = [f'{k}:={json.dumps(v)}' for k, v in n['overrides'].items()]

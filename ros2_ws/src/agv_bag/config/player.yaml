@@ -15,4 +15,6 @@ player:
     wait_topics: ['']          # '' = every played topic
     wait_timeout_s: 30.0       # then start anyway, naming the topics nobody subscribes
     exit_when_done: true       # the process ends after the last record (not with loop)
+    lockstep_topics: ['']      # e.g. ['cmd_vel geometry_msgs/msg/Twist 0.05']: /clock waits for it
+    lockstep_timeout_s: 5.0    # wall time a silent participant is waited for, then left out
     diagnostics_period_s: 1.0

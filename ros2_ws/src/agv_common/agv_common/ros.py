@@ -296,19 +296,27 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
         if rclpy.ok():
             raise
     finally:
-        # rclpy's destroy_node can wait for ever on handles a wait interrupted by the signal
-        # still holds (seen about once in five CI runs, in galil_servo and cart_sim). The nodes
-        # do their own closing first (ST to the Galil, the bag's index), so past a grace period
-        # the process ends anyway: a node that ignores Ctrl-C is worse than a skipped free().
-        guard = threading.Timer(_SHUTDOWN_GRACE_S, _exit_now, args=(status,))
-        guard.daemon = True
-        guard.start()
+        # A node's own ``close()`` (the recorder's: drain its queue, write the bag's index and
+        # metadata) runs before the grace period: on a loaded host it took more than 5 s, and
+        # the bag was left without metadata.yaml (seen twice in eight recordings).
         try:
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
+            if node is not None and callable(getattr(node, 'close', None)):
+                node.close()
         finally:
-            guard.cancel()
+            # rclpy's destroy_node can wait for ever on handles a wait interrupted by the
+            # signal still holds (seen about once in five CI runs, in galil_servo and
+            # cart_sim). The nodes do their own closing first (ST to the Galil, the bag's
+            # index), so past a grace period the process ends anyway: a node that ignores
+            # Ctrl-C is worse than a skipped free().
+            guard = threading.Timer(_SHUTDOWN_GRACE_S, _exit_now, args=(status,))
+            guard.daemon = True
+            guard.start()
+            try:
+                if node is not None:
+                    node.destroy_node()
+                rclpy.try_shutdown()
+            finally:
+                guard.cancel()
     return status
 
 

@@ -378,9 +378,10 @@ def run_processes(
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
-        for p in procs.values():
+        for name, p in procs.items():
             try:
-                p.wait(timeout=10.0)
+                # The recorder drains its queue and writes the bag's index on SIGINT.
+                p.wait(timeout=60.0 if name == 'recorder' else 10.0)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
