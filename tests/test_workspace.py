@@ -44,6 +44,10 @@ EXPECTED = {
 # Packages that scripts/_env.sh leaves to a ROS install that provides them (tf2_msgs where
 # /opt/ros/jazzy is sourced); the fresh build here skips them too.
 SKIP = os.environ.get('AGV_WS_SKIP', '').split()
+# The fresh build takes tf2_msgs from the workspace's own install (scripts/_env.sh built it, and
+# its setup.bash is sourced), as it would from a ROS install: compiling the interfaces a second
+# time would add a minute and a half of C to every test run.
+FRESH_SKIP = sorted({*SKIP, 'tf2_msgs'})
 
 
 @pytest.fixture(scope='module')
@@ -69,7 +73,8 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Path:
             '--event-handlers',
             'console_cohesion-',
             'summary-',
-            *(['--packages-skip', *SKIP] if SKIP else []),
+            '--packages-skip',
+            *FRESH_SKIP,
         ],
         cwd=base,
         env=env,
@@ -97,7 +102,7 @@ def _run(install: Path, command: str, timeout: float = 60.0) -> subprocess.Compl
 
 def test_colcon_installs_every_executable_under_lib_pkg(install: Path) -> None:
     for pkg, exes in EXPECTED.items():
-        if pkg in SKIP:
+        if pkg in FRESH_SKIP:
             assert not (install / pkg).exists()
             continue
         lib = install / pkg / 'lib' / pkg
@@ -108,12 +113,10 @@ def test_colcon_installs_every_executable_under_lib_pkg(install: Path) -> None:
         assert marker.is_file()
 
 
-def test_the_tf2_msgs_interfaces_are_generated_for_python_and_the_typesupports(
-    install: Path,
-) -> None:
+def test_the_tf2_msgs_interfaces_are_generated_for_python_and_the_typesupports() -> None:
     if 'tf2_msgs' in SKIP:
         pytest.skip('tf2_msgs comes from the ROS install')
-    prefix = install / 'tf2_msgs'
+    prefix = ROOT / 'ros2_ws' / 'install' / 'tf2_msgs'
     site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
     py = site / 'site-packages' / 'tf2_msgs'
     for module in ('msg/_tf_message.py', 'msg/_tf2_error.py', 'srv/_frame_graph.py'):

@@ -22,6 +22,7 @@ from typing import Any
 
 from agv_bag.bagfile import bag_info
 from agv_bag.errors import BagError
+from agv_common.share import share_path
 
 __all__ = ['PERCEPTION', 'controller_answer', 'custom_data', 'main', 'replay_launches']
 
@@ -57,21 +58,20 @@ def replay_launches(bag: str | Path) -> list[dict[str, Any]]:
 
 def controller_answer(launch: dict[str, Any], params: dict[str, Any]) -> str:
     """``'cmd_vel TYPE PERIOD_S'`` of a controller ``launch`` (``replay_launches``) whose params
-    file holds ``params`` (its ``ros__parameters``): rate_hz 20 and Twist unless set."""
+    file holds ``params`` (its ``ros__parameters``): rate_hz 20 and TwistStamped unless set."""
     values = {**params, **launch['overrides']}
     rate = float(values.get('rate_hz', 20.0))
     if not rate > 0.0:
         msg = f'{launch["executable"]}: rate_hz {rate} is not positive'
         raise BagError(msg)
-    msgtype = 'TwistStamped' if values.get('use_stamped') else 'Twist'
+    msgtype = 'TwistStamped' if values.get('use_stamped', True) else 'Twist'
     return f'cmd_vel geometry_msgs/msg/{msgtype} {1.0 / rate:.9g}'
 
 
 def _params(package: str, executable: str) -> dict[str, Any]:
     import yaml
-    from ament_index_python.packages import get_package_share_directory
 
-    path = Path(get_package_share_directory(package)) / 'config' / f'{executable}.yaml'
+    path = share_path(package, 'config', f'{executable}.yaml')
     doc = yaml.safe_load(path.read_text()) or {}
     return dict((doc.get(executable) or {}).get('ros__parameters') or {})
 
