@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>agv_common</exec_depend>
+  <exec_depend>agv_description</exec_depend>
   <exec_depend>agv_sim</exec_depend>
   <exec_depend>agv_motion</exec_depend>
   <exec_depend>agv_vision</exec_depend>

@@ -167,6 +167,14 @@ def plan_graph(
             'agv_motion.galil_servo_node:GalilServoNode',
             {**st, 'servo.url': 'socket://127.0.0.1:0', 'use_stamped': stamped},
         ),
+        # The cart's URDF on /robot_description and /tf_static, the wheels on /tf: what a viewer
+        # or a TF consumer of the run needs (galil_servo adds odom -> base_link).
+        NodeLaunch(
+            'agv_description',
+            'description_publisher',
+            'agv_description.description_publisher_node:DescriptionPublisherNode',
+            dict(st),
+        ),
     ]
 
 

@@ -30,6 +30,7 @@ def test_the_plan_maps_course_noise_and_seed_onto_the_simulators():
         'line_tracker',
         'fuzzy_controller',
         'galil_servo',
+        'description_publisher',
     }
     cam, son = plan['camera_sim'].overrides, plan['sonar_sim'].overrides
     assert cam['loss_script'] == course.noise.camera_loss_script
