@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 __all__ = [
     'Pose2D',
     'apply',
+    'quaternion_from_matrix',
     'quaternion_from_rpy',
     'rotation',
     'rotation_matrix',
@@ -65,7 +66,7 @@ def apply(matrix: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
 
 
 # Quaternions are (x, y, z, w), as geometry_msgs and scipy order them; every package converts
-# through these four functions. The three that run on every message are closed forms: scipy's
+# through these functions. The three that run on every message are closed forms: scipy's
 # Rotation costs 40-90 us a call here (measured), 20-30x these, and cart_sim, galil_servo and
 # the tracker call them 30-50 times per simulated second each.
 
@@ -94,6 +95,13 @@ def yaw_of(q: object) -> float:
     z angle of its ZYX Euler angles; 0 for an unset (all-zero) one, NaN for a non-finite one."""
     x, y, z, w = q.x, q.y, q.z, q.w  # type: ignore[attr-defined]
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_from_matrix(r: ArrayLike) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w), w >= 0, of a 3x3 rotation matrix (scipy's Rotation)."""
+    x, y, z, w = Rotation.from_matrix(np.asarray(r, dtype=float).reshape(3, 3)).as_quat()
+    sign = -1.0 if w < 0.0 else 1.0  # one of the two equal quaternions
+    return sign * float(x), sign * float(y), sign * float(z), sign * float(w)
 
 
 def rotation_matrix(x: float, y: float, z: float, w: float) -> NDArray[np.float64]:

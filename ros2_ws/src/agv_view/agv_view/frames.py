@@ -1,22 +1,18 @@
-"""The frame tree the view shows, until the stack publishes /tf: ``odom -> base_link`` from an
-Odometry pose, and ``base_link -> camera_optical_link`` and ``base_link -> sonar_<name>_link``
-from the mounts the project already has (the camera model of ``agv_sim.camera``, the sonar
-layout of ``agv_sonar``).
-
-``frame_transforms`` is the one place the tree is made: when a robot description and /tf arrive,
-the node gives it the transforms it heard instead, and nothing else changes.
+"""The frame tree the view shows: ``odom -> base_link`` from an Odometry pose (the ground truth
+where there is one, so the course lines up with the true cart), and ``base_link ->
+camera_optical_link`` and ``base_link -> sonar_<name>_link`` at the mounts of the cart's URDF
+(through the camera model of ``agv_sim.camera`` and the sonar layout of ``agv_sonar``, both of
+which read it), the transforms ``/tf_static`` carries.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
-import numpy as np
 from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Vector3
-from numpy.typing import ArrayLike
 
+from agv_common.transforms import quaternion_from_matrix, yaw_quaternion
 from agv_sim.camera import PinholeCamera
 from agv_view.scene import BASE, ODOM, timestamp
 
@@ -26,7 +22,6 @@ __all__ = [
     'Mounts',
     'frame_transforms',
     'mounts',
-    'quaternion_of_matrix',
 ]
 
 CAMERA_FRAME = 'camera_optical_link'
@@ -50,32 +45,6 @@ class Mounts(NamedTuple):
         return (self.camera, *self.sonars)
 
 
-def quaternion_of_matrix(r: ArrayLike) -> tuple[float, float, float, float]:
-    """The unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(r, dtype=float).reshape(3, 3)
-    tr = float(np.trace(m))
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = (
-            (m[2, 1] - m[1, 2]) / s,
-            (m[0, 2] - m[2, 0]) / s,
-            (m[1, 0] - m[0, 1]) / s,
-            0.25 * s,
-        )
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 1e-300))
-        v = [0.0, 0.0, 0.0]
-        v[i] = 0.25 * s
-        v[j] = (m[j, i] + m[i, j]) / s
-        v[k] = (m[k, i] + m[i, k]) / s
-        q = (v[0], v[1], v[2], (m[k, j] - m[j, k]) / s)
-    n = math.sqrt(sum(c * c for c in q))
-    sign = -1.0 if q[3] < 0.0 else 1.0  # w >= 0: one of the two equal quaternions
-    return (sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n)
-
-
 def mounts(
     camera: PinholeCamera,
     sonar_names: Sequence[str],
@@ -88,12 +57,12 @@ def mounts(
     each transducer's frame (x along its beam) at its mount."""
     cam = camera
     t = tuple(float(v) for v in cam.t_base_opt)
-    camera_mount = Mount(CAMERA_FRAME, (t[0], t[1], t[2]), quaternion_of_matrix(cam.R_base_opt))
+    camera_mount = Mount(CAMERA_FRAME, (t[0], t[1], t[2]), quaternion_from_matrix(cam.R_base_opt))
     sonars = tuple(
         Mount(
             f'sonar_{name}_link',
             (float(x), float(y), float(z)),
-            (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)),
+            yaw_quaternion(yaw),
         )
         for name, x, y, z, yaw in zip(
             sonar_names, sonar_x_m, sonar_y_m, sonar_z_m, sonar_yaw_rad, strict=True

@@ -31,6 +31,7 @@ from foxglove.messages import (
 )
 from numpy.typing import ArrayLike, NDArray
 
+from agv_common.transforms import yaw_quaternion
 from agv_eval.course import Course
 from agv_sim.world import Obstacle
 
@@ -101,10 +102,8 @@ def _pt(p: Sequence[float]) -> Point3:
 
 
 def _yaw_pose(x: float, y: float, z: float, yaw: float) -> Pose:
-    return Pose(
-        position=Vector3(x=x, y=y, z=z),
-        orientation=Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)),
-    )
+    qx, qy, qz, qw = yaw_quaternion(yaw)
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
 
 
 def lane_edges(line_xy: ArrayLike, half_width_m: float) -> tuple[Array, Array]:

@@ -13,12 +13,13 @@ from fgdecode import decode
 from foxglove.messages import CompressedImage, RawImage
 from numpy.testing import assert_allclose
 
+from agv_common.transforms import quaternion_from_matrix, rotation_matrix
 from agv_eval.course import find_course, load_course
-from agv_sim.camera import CameraConfig, PinholeCamera, quaternion_to_matrix
+from agv_sim.camera import CameraConfig, PinholeCamera
 from agv_sonar.layout import MOUNT_X_M, MOUNT_Y_M, MOUNT_YAW_RAD, NAMES
 from agv_view import plots
 from agv_view.errors import ViewError
-from agv_view.frames import CAMERA_FRAME, frame_transforms, mounts, quaternion_of_matrix
+from agv_view.frames import CAMERA_FRAME, frame_transforms, mounts
 from agv_view.images import camera_calibration, image_message, to_array, window_annotations
 from agv_view.layout import CHANNELS, layout_json
 from agv_view.scene import (
@@ -103,8 +104,8 @@ def test_the_cart_scene_holds_footprint_cones_and_tracker() -> None:
 def test_quaternion_of_matrix_inverts_the_camera_models_matrix() -> None:
     for tilt, yaw in [(45.0, 0.0), (30.0, 170.0), (80.0, -90.0)]:
         cam = PinholeCamera(CameraConfig(tilt_deg=tilt, yaw_deg=yaw))
-        q = quaternion_of_matrix(cam.R_base_opt)
-        assert_allclose(quaternion_to_matrix(*q), cam.R_base_opt, atol=1e-12)
+        q = quaternion_from_matrix(cam.R_base_opt)
+        assert_allclose(rotation_matrix(*q), cam.R_base_opt, atol=1e-12)
 
 
 def test_frame_transforms_put_the_sensors_under_base_link_and_base_link_under_odom() -> None:
@@ -118,7 +119,7 @@ def test_frame_transforms_put_the_sensors_under_base_link_and_base_link_under_od
     cam = next(t for t in tfs if t.child_frame_id == CAMERA_FRAME)
     assert (cam.translation.x, cam.translation.z) == (0.5, 1.5)
     # The optical axis (z) looks forward and 45 degrees down.
-    r = quaternion_to_matrix(cam.rotation.x, cam.rotation.y, cam.rotation.z, cam.rotation.w)
+    r = rotation_matrix(cam.rotation.x, cam.rotation.y, cam.rotation.z, cam.rotation.w)
     assert_allclose(r[:, 2], [math.sqrt(0.5), 0.0, -math.sqrt(0.5)], atol=1e-12)
     left = next(t for t in tfs if t.child_frame_id == 'sonar_left_corner_link')
     assert 2 * math.atan2(left.rotation.z, left.rotation.w) == pytest.approx(MOUNT_YAW_RAD[0])
