@@ -29,6 +29,7 @@ ROSDEP = {
     'skfuzzy': 'python3-scikit-fuzzy-pip',
     'cma': 'python3-cma-pip',
     'ray': 'python3-ray-pip',
+    'foxglove': 'python3-foxglove-sdk-pip',
 }
 
 

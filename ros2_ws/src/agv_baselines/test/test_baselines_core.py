@@ -23,6 +23,7 @@ from agv_baselines import (
     cross_track_error,
     pursuit_curvature,
 )
+from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_common.transforms import Pose2D
 from agv_follower import Follower, LineSample, Situation, goal_point
@@ -300,7 +301,7 @@ def test_params_file_names_every_field_with_its_default(name: str) -> None:
     path = Path(__file__).resolve().parents[1] / f'config/{name}.yaml'
     given = yaml.safe_load(path.read_text())[name]['ros__parameters']
     cfg = CORES[name][1]()
-    assert given == dataclasses.asdict(cfg)
+    assert given == params_file_view(cfg)
 
 
 @pytest.mark.parametrize('name', CORES)

@@ -14,7 +14,15 @@ from typing import Any, TypeVar
 
 from agv_common.errors import ConfigError
 
-__all__ = ['ParamSpec', 'check_keys', 'param', 'replace_dotted', 'spec_of', 'validate']
+__all__ = [
+    'ParamSpec',
+    'check_keys',
+    'param',
+    'params_file_view',
+    'replace_dotted',
+    'spec_of',
+    'validate',
+]
 
 T = TypeVar('T')
 
@@ -27,6 +35,7 @@ class ParamSpec:
     lo: float | None = None
     hi: float | None = None
     live: bool = False  # a running node applies a change; every other parameter is read-only
+    urdf: bool = False  # the default is the cart's URDF (agv_description); params files omit it
 
 
 def param(
@@ -36,14 +45,17 @@ def param(
     hi: float | None = None,
     *,
     live: bool = False,
+    urdf: bool = False,
 ) -> Any:
     """A dataclass field with a default, a description (with its unit) and an inclusive range.
 
     ``live`` marks what a running node takes from ``set_parameters`` (its node applies the new
     record in an on-set callback); every other parameter is declared read-only, so a change that
-    would be ignored is refused instead.
+    would be ignored is refused instead. ``urdf`` marks a default read from the cart's robot
+    description: the shipped params files leave it out, so the URDF stays the one place it is
+    written (``params_file_view``).
     """
-    meta = {'param': ParamSpec(description, lo, hi, live)}
+    meta = {'param': ParamSpec(description, lo, hi, live, urdf)}
     if isinstance(default, list | dict):
         return dataclasses.field(default_factory=lambda: type(default)(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -92,6 +104,22 @@ def replace_dotted(cfg: T, values: dict[str, Any]) -> T:
     for head, sub in nested.items():
         own[head] = replace_dotted(getattr(cfg, head), sub)
     return validate(dataclasses.replace(cfg, **own))  # type: ignore[type-var]
+
+
+def params_file_view(cfg: Any) -> dict[str, Any]:
+    """``dataclasses.asdict(cfg)`` without the fields whose defaults are the URDF's: what a
+    shipped params file holds (its tests compare the two)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if spec_of(f).urdf:
+            continue
+        out[f.name] = (
+            params_file_view(value)
+            if dataclasses.is_dataclass(value)
+            else (dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value)
+        )
+    return out
 
 
 def check_keys(d: Any, allowed: set[str], where: str) -> dict[str, Any]:

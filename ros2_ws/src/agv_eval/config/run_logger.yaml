@@ -10,3 +10,4 @@ run_logger:
     exit_when_done: true
     left_joint: left_wheel_joint
     right_joint: right_wheel_joint
+    use_stamped: true          # cmd_vel is TwistStamped (the runner passes the controller's choice)

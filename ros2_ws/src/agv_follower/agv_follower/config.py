@@ -35,6 +35,7 @@ class FollowerConfig:
         'wheel separation; caps speed so no wheel exceeds top [m]; default: the URDF',
         0.1,
         3.0,
+        urdf=True,
     )
     max_accel_mps2: float = param(
         1.0, 'speed-up limit; slowing is immediate [m/s^2]', 0.05, 10.0, live=True
@@ -111,10 +112,14 @@ class FollowerConfig:
         0.45, '|line angle| at or above this: the sharp-curve membership is 1 [rad]', 0.0, 3.2
     )
     sonar_names: list[str] = param(NAMES, 'sonar names; topics sonar/<name>; empty = no sonars')
-    sonar_x_m: list[float] = param(MOUNT_X_M, 'mounting x of each sonar in base_link [m]', -5, 5)
-    sonar_y_m: list[float] = param(MOUNT_Y_M, 'mounting y of each sonar in base_link [m]', -5, 5)
+    sonar_x_m: list[float] = param(
+        MOUNT_X_M, 'mounting x of each sonar in base_link [m]', -5, 5, urdf=True
+    )
+    sonar_y_m: list[float] = param(
+        MOUNT_Y_M, 'mounting y of each sonar in base_link [m]', -5, 5, urdf=True
+    )
     sonar_yaws_rad: list[float] = param(
-        MOUNT_YAW_RAD, 'mounting yaw of each sonar, CCW + [rad]', -3.2, 3.2
+        MOUNT_YAW_RAD, 'mounting yaw of each sonar, CCW + [rad]', -3.2, 3.2, urdf=True
     )
     sonar_fov_rad: float = param(
         0.5236, "full beam cone angle: where along its arc an echo's obstacle may be [rad]", 0, 3

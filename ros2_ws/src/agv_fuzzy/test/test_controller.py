@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 import yaml
 
+from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_follower import Follower, LineSample, Memberships, Percept, Situation
 from agv_follower.perception import Echo
@@ -151,7 +152,7 @@ def test_rule_bases_with_other_inputs_are_refused() -> None:
 def test_the_params_file_sets_every_field_and_the_design_it_was_made_from() -> None:
     ours = yaml.safe_load((CONFIG / 'fuzzy_controller.yaml').read_text())
     params = ours['fuzzy_controller']['ros__parameters']
-    assert set(params) == {f.name for f in dataclasses.fields(ControllerConfig)}
+    assert set(params) == set(params_file_view(ControllerConfig()))  # the URDF's fields aside
     design = load_design(CONFIG / 'fuzzy_design.yaml')
     for k, v in design.node_params().items():
         assert params[k] == pytest.approx(v)

@@ -27,9 +27,10 @@ class DiffDriveKinematics:
         'Track: distance between wheel contact points [m]; default: the URDF',
         0.1,
         5.0,
+        urdf=True,
     )
     wheel_radius_m: float = param(
-        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0
+        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0, urdf=True
     )
     encoder_counts_per_rev: int = param(
         4000, 'Quadrature encoder counts per motor revolution [counts]', 1, 10_000_000

@@ -70,12 +70,14 @@ class CameraConfig:
     cx_px: float = param(319.5, 'principal point column [px]', 0.0, 4096.0)
     cy_px: float = param(239.5, 'principal point row [px]', 0.0, 4096.0)
     # The mount's defaults are the URDF's camera_joint (agv_description), what /tf_static says.
-    mount_x_m: float = param(_CAM[0], 'camera position forward of base_link [m]', -5.0, 5.0)
-    mount_y_m: float = param(_CAM[1], 'camera position left of base_link [m]', -5.0, 5.0)
-    mount_z_m: float = param(_CAM[2], 'camera height above base_link [m]', 0.1, 10.0)
-    tilt_deg: float = param(_TILT_DEG, 'optical axis below horizontal [deg]', 1.0, 89.0)
+    mount_x_m: float = param(
+        _CAM[0], 'camera position forward of base_link [m]', -5.0, 5.0, urdf=True
+    )
+    mount_y_m: float = param(_CAM[1], 'camera position left of base_link [m]', -5.0, 5.0, urdf=True)
+    mount_z_m: float = param(_CAM[2], 'camera height above base_link [m]', 0.1, 10.0, urdf=True)
+    tilt_deg: float = param(_TILT_DEG, 'optical axis below horizontal [deg]', 1.0, 89.0, urdf=True)
     yaw_deg: float = param(
-        _YAW_DEG, 'camera yaw, counter-clockwise from base_link x [deg]', -180, 180
+        _YAW_DEG, 'camera yaw, counter-clockwise from base_link x [deg]', -180, 180, urdf=True
     )
     encoding: str = param('mono8', "'mono8' or 'bgr8'")
     bright_level: float = param(200.0, 'grey level of the brighter surface [0-255]', 0.0, 255.0)

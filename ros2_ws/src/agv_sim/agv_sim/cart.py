@@ -48,9 +48,11 @@ class CartParams:
     yaw_inertia_kgm2: float = param(
         180.0, 'Yaw moment of inertia about base_link [kg m^2]', 0.1, 1e5
     )
-    track_m: float = param(_CART.track_m, 'Wheel separation [m]; default: the URDF', 0.1, 5.0)
+    track_m: float = param(
+        _CART.track_m, 'Wheel separation [m]; default: the URDF', 0.1, 5.0, urdf=True
+    )
     wheel_radius_m: float = param(
-        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0
+        _CART.wheel_radius_m, 'Drive wheel radius [m]; default: the URDF', 0.01, 2.0, urdf=True
     )
     wheel_inertia_kgm2: float = param(0.26, 'One drive wheel with tyre [kg m^2]', 0.0, 100.0)
     gear_ratio: float = param(20.0, 'Motor revolutions per wheel revolution [-]', 0.01, 1000.0)

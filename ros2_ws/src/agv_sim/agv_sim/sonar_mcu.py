@@ -56,14 +56,15 @@ class SonarSimConfig:
         [0, 3, 1, 4, 2, 5], 'transducer index fired in each slot of a cycle', 0, N_TRANSDUCERS - 1
     )
     mount_x_m: list[float] = param(
-        MOUNT_X_M, 'mounting x of each transducer in base_link [m]', -5, 5
+        MOUNT_X_M, 'mounting x of each transducer in base_link [m]', -5, 5, urdf=True
     )
-    mount_y_m: list[float] = param(MOUNT_Y_M, 'mounting y in base_link [m]', -5, 5)
+    mount_y_m: list[float] = param(MOUNT_Y_M, 'mounting y in base_link [m]', -5, 5, urdf=True)
     mount_yaw_rad: list[float] = param(
         MOUNT_YAW_RAD,
         'axis direction of each transducer in base_link [rad]',
         -math.pi,
         math.pi,
+        urdf=True,
     )
     field_of_view_rad: float = param(0.5236, 'full beam cone angle [rad]', 0.0, 3.0)
     rays_per_beam: int = param(9, 'rays spread evenly across the cone [1]', 1, 201)
@@ -80,7 +81,9 @@ class SonarSimConfig:
     max_extrapolation_s: float = param(
         0.5, 'longest ground-truth extrapolation before firing stops [s]', 0.0, 10.0
     )
-    fault_stall: bool = param(False, 'fault injection: keep the link open but send nothing')
+    fault_stall: bool = param(
+        False, 'fault injection: keep the link open but send nothing', live=True
+    )
 
     def __post_init__(self) -> None:
         n = len(self.mount_x_m)

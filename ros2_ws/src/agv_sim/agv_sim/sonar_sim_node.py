@@ -17,12 +17,11 @@ import sys
 from typing import Any
 
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
-from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
+from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config, node_main
 from agv_common.transforms import Pose2D, yaw_of
 from agv_sim.sonar_mcu import SonarMcu, SonarSimConfig, StreamServer, extrapolate
 from agv_sim.world import load_world
@@ -43,7 +42,7 @@ class SonarSimNode(Node):
         ro = ParameterDescriptor(read_only=True)
         self.declare_parameter('bound_port', self.server.port, ro)
         self.declare_parameter('pty_path', self.server.pty_path, ro)
-        self.add_on_set_parameters_callback(self._on_set)
+        accept_live_changes(self, lambda: self.cfg, self._reconfigure)
         self._truth: tuple[float, Pose2D, float, float] | None = None  # stamp, pose, v, omega
         self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -54,17 +53,9 @@ class SonarSimNode(Node):
             where += f' and {self.server.pty_path}'
         self.get_logger().info(f'serving sonar frames on {where}')
 
-    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        for p in params:
-            if p.name == 'fault_stall' and p.type_ == Parameter.Type.BOOL:
-                continue
-            if p.name == 'use_sim_time':
-                continue
-            return SetParametersResult(successful=False, reason=f'{p.name} is read-only')
-        for p in params:
-            if p.name == 'fault_stall':
-                self.stall = bool(p.value)
-        return SetParametersResult(successful=True)
+    def _reconfigure(self, cfg: SonarSimConfig) -> None:
+        self.cfg = cfg
+        self.stall = cfg.fault_stall  # the one live parameter: a stalled link on demand
 
     def _on_truth(self, msg: Odometry) -> None:
         p = msg.pose.pose

@@ -19,6 +19,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 
+from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_common.testing import ros_graph
 from agv_sim.sonar_mcu import SonarSimConfig
@@ -315,7 +316,7 @@ def test_the_shipped_params_files_load_and_match_the_defaults(node_cls, params_f
     doc = yaml.safe_load(params_file.read_text())
     (values,) = (v['ros__parameters'] for v in doc.values())
     values.pop('use_sim_time', None)
-    assert values == dataclasses.asdict(cfg_cls())
+    assert values == params_file_view(cfg_cls())
     with ros_graph() as g:
         node = g.add(
             node_cls(

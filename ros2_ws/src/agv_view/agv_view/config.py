@@ -48,19 +48,37 @@ class ViewConfig:
     sonar_names: list[str] = param(
         NAMES, 'transducer names, left to right; topics sonar/<name>, frames sonar_<name>_link'
     )
-    sonar_mount_x_m: list[float] = param(MOUNT_X_M, 'x of each transducer in base_link [m]', -5, 5)
-    sonar_mount_y_m: list[float] = param(MOUNT_Y_M, 'y of each transducer in base_link [m]', -5, 5)
-    sonar_mount_z_m: list[float] = param(MOUNT_Z_M, 'height of each transducer [m]', 0.0, 5.0)
+    sonar_mount_x_m: list[float] = param(
+        MOUNT_X_M, 'x of each transducer in base_link [m]', -5, 5, urdf=True
+    )
+    sonar_mount_y_m: list[float] = param(
+        MOUNT_Y_M, 'y of each transducer in base_link [m]', -5, 5, urdf=True
+    )
+    sonar_mount_z_m: list[float] = param(
+        MOUNT_Z_M, 'height of each transducer [m]', 0.0, 5.0, urdf=True
+    )
     sonar_mount_yaw_rad: list[float] = param(
-        MOUNT_YAW_RAD, 'yaw of each transducer, CCW from base_link x [rad]', -3.1416, 3.1416
+        MOUNT_YAW_RAD,
+        'yaw of each transducer, CCW from base_link x [rad]',
+        -3.1416,
+        3.1416,
+        urdf=True,
     )
     sonar_fov_rad: float = param(0.5236, 'full cone angle of a transducer [rad]', 0.01, 3.0)
     sonar_max_range_m: float = param(10.7, 'cone length drawn for no echo [m]', 0.1, 100.0)
-    camera_mount_x_m: float = param(_CAM.mount_x_m, 'camera forward of base_link [m]', -5.0, 5.0)
-    camera_mount_y_m: float = param(_CAM.mount_y_m, 'camera left of base_link [m]', -5.0, 5.0)
-    camera_mount_z_m: float = param(_CAM.mount_z_m, 'camera height [m]', 0.1, 10.0)
-    camera_tilt_deg: float = param(_CAM.tilt_deg, 'optical axis below horizontal [deg]', 1, 89)
-    camera_yaw_deg: float = param(_CAM.yaw_deg, 'camera yaw, CCW from base_link x [deg]', -180, 180)
+    camera_mount_x_m: float = param(
+        _CAM.mount_x_m, 'camera forward of base_link [m]', -5.0, 5.0, urdf=True
+    )
+    camera_mount_y_m: float = param(
+        _CAM.mount_y_m, 'camera left of base_link [m]', -5.0, 5.0, urdf=True
+    )
+    camera_mount_z_m: float = param(_CAM.mount_z_m, 'camera height [m]', 0.1, 10.0, urdf=True)
+    camera_tilt_deg: float = param(
+        _CAM.tilt_deg, 'optical axis below horizontal [deg]', 1, 89, urdf=True
+    )
+    camera_yaw_deg: float = param(
+        _CAM.yaw_deg, 'camera yaw, CCW from base_link x [deg]', -180, 180, urdf=True
+    )
     camera_focal_px: float = param(_CAM.focal_px, 'focal length fx = fy [px]', 10.0, 100000.0)
     camera_cx_px: float = param(_CAM.cx_px, 'principal point column [px]', 0.0, 4096.0)
     camera_cy_px: float = param(_CAM.cy_px, 'principal point row [px]', 0.0, 4096.0)
@@ -69,7 +87,11 @@ class ViewConfig:
     body_half_length_m: float = param(BODY_HALF_LENGTH_M, 'cart body half length [m]', 0.1, 10)
     body_half_width_m: float = param(BODY_HALF_WIDTH_M, 'cart body half width [m]', 0.1, 10)
     wheel_radius_m: float = param(
-        default_description().wheel_radius_m, 'wheel radius, for wheel speeds in m/s [m]', 0.01, 2.0
+        default_description().wheel_radius_m,
+        'wheel radius, for wheel speeds in m/s [m]',
+        0.01,
+        2.0,
+        urdf=True,
     )
     supervisor_status: str = param(
         'supervisor', "diagnostic status name (after '<node>: ') that carries the situation"

@@ -7,6 +7,7 @@ foxglove_view:
   ros__parameters:
     host: 127.0.0.1
     port: 8765                 # 0: any free port (tests)
+    use_stamped: true          # cmd_vel is TwistStamped (false: Twist), as the controller publishes it
     course: ''                 # the run's course (curved, or a course file): line, lane, obstacles, errors
     scene_period_s: 0.1        # footprint, sonar cones, tracker points [s of wall time]
     course_period_s: 1.0       # the course scene again, for clients that join late

@@ -25,6 +25,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image, JointState, Range
 from websockets.sync.client import ClientConnection, connect
 
+from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_common.testing import Graph, ros_graph
 from agv_eval.course import find_course, load_course
@@ -292,7 +293,7 @@ def test_a_bad_parameter_stops_the_view_with_a_config_error(
 def test_the_shipped_params_file_loads_and_matches_the_defaults(graph: Graph) -> None:
     params_file = FilePath(__file__).resolve().parents[1] / 'config' / 'foxglove_view.yaml'
     doc = yaml.safe_load(params_file.read_text(encoding='utf-8'))
-    assert doc['foxglove_view']['ros__parameters'] == dataclasses.asdict(ViewConfig())
+    assert doc['foxglove_view']['ros__parameters'] == params_file_view(ViewConfig())
     view = graph.add(
         FoxgloveViewNode(
             context=graph.context,
