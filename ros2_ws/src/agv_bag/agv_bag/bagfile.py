@@ -13,8 +13,9 @@ MCAP channels; rosbag2 on Jazzy writes ``jazzy`` and a ``topic_type_hash`` besid
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from rosbags.interfaces import (
     Connection,
@@ -27,10 +28,14 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from agv_bag.errors import BagError, UnknownTypeError
+
+if TYPE_CHECKING:
+    from rosbags.rosbag2.writer import StorageWriter
 
 __all__ = [
     'STORAGES',
@@ -85,7 +90,7 @@ class _JazzyMcap(McapWriter):
 
 
 class _JazzyWriter(Writer):
-    STORAGE_PLUGINS: ClassVar[Mapping[StoragePlugin, Any]] = {
+    STORAGE_PLUGINS: Mapping[StoragePlugin, type[StorageWriter]] = {
         **Writer.STORAGE_PLUGINS,
         StoragePlugin.MCAP: _JazzyMcap,
     }
@@ -104,14 +109,17 @@ class Record(NamedTuple):
     data: bytes
 
 
-class TopicInfo(NamedTuple):
+# Records rather than NamedTuples: a field named ``count`` would shadow ``tuple.count``.
+@dataclass(frozen=True)
+class TopicInfo:
     name: str
     msgtype: str
     count: int
     qos: list[Qos]
 
 
-class BagInfo(NamedTuple):
+@dataclass(frozen=True)
+class BagInfo:
     start_ns: int
     end_ns: int
     count: int
@@ -252,7 +260,7 @@ class BagWriter:
                 mcap.close_chunk()  # rosbags' own chunk writer, called early
             self._flush_finished_chunks()
             mcap.bio.flush()
-        elif self.storage == 'sqlite3' and self._writer.storage is not None:
+        elif self.storage == 'sqlite3' and isinstance(self._writer.storage, Sqlite3Writer):
             self._writer.storage.conn.commit()  # rosbags commits only at close otherwise
 
     def close(self) -> None:

@@ -13,6 +13,7 @@ handlers and ``node_main`` calls ``destroy_node``, which drains the queue and cl
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 from typing import Any
@@ -96,7 +97,7 @@ class RecorderNode(Node):
             reliability=ReliabilityPolicy.BEST_EFFORT if sensor else ReliabilityPolicy.RELIABLE,
         )
         sub = self.create_subscription(
-            cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
+            cls, topic, functools.partial(self._on_message, topic), qos, raw=True
         )
         self._subs[topic] = sub
         self._types[topic] = msgtype

@@ -69,8 +69,8 @@ class Pid:
             return self.output
         self._last = (error, t_s)
         dt = math.inf if last is None else t_s - last[1]
-        if dt <= self.max_gap_s:
-            raw = (error - last[0]) / dt  # type: ignore[index]
+        if last is not None and dt <= self.max_gap_s:  # (no last sample: dt is inf)
+            raw = (error - last[0]) / dt
             alpha = dt / (self.tau_s + dt)
             self.derivative += alpha * (raw - self.derivative)
             held = self.kp * error + self.ki * self.integral + self.kd * self.derivative

@@ -12,7 +12,7 @@ from agv_follower.node import FollowerNode
 __all__ = ['PurePursuitNode', 'main']
 
 
-class PurePursuitNode(FollowerNode):
+class PurePursuitNode(FollowerNode[PurePursuitConfig]):
     """Line pose and sonar ranges in, ``cmd_vel`` out, at ``rate_hz`` on the node clock."""
 
     def __init__(self, **kwargs: Any) -> None:

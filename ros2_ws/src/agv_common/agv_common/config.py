@@ -10,13 +10,28 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import Field
-from typing import Any, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 from agv_common.errors import ConfigError
 
-__all__ = ['ParamSpec', 'check_keys', 'param', 'replace_dotted', 'spec_of', 'validate']
+__all__ = [
+    'DataclassInstance',
+    'ParamSpec',
+    'check_keys',
+    'param',
+    'replace_dotted',
+    'spec_of',
+    'validate',
+]
 
-T = TypeVar('T')
+
+class DataclassInstance(Protocol):
+    """Any dataclass record (what ``dataclasses.fields`` and ``replace`` take)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
+
+
+T = TypeVar('T', bound=DataclassInstance)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +70,7 @@ def spec_of(f: Field[Any]) -> ParamSpec:
 
 def validate(cfg: T) -> T:
     """Check every numeric field is finite and inside its declared range; raise ConfigError."""
-    for f in dataclasses.fields(cfg):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cfg):
         value = getattr(cfg, f.name)
         spec = spec_of(f)
         values = value if isinstance(value, list | tuple) else [value]
@@ -79,7 +94,7 @@ def replace_dotted(cfg: T, values: dict[str, Any]) -> T:
     records included, then validated; ConfigError for a name that is no field."""
     own: dict[str, Any] = {}
     nested: dict[str, dict[str, Any]] = {}
-    names = {f.name for f in dataclasses.fields(cfg)}  # type: ignore[arg-type]
+    names = {f.name for f in dataclasses.fields(cfg)}
     for name, value in values.items():
         head, _, rest = name.partition('.')
         if head not in names:
@@ -91,7 +106,7 @@ def replace_dotted(cfg: T, values: dict[str, Any]) -> T:
             own[head] = list(value) if isinstance(value, list | tuple) else value
     for head, sub in nested.items():
         own[head] = replace_dotted(getattr(cfg, head), sub)
-    return validate(dataclasses.replace(cfg, **own))  # type: ignore[type-var]
+    return validate(dataclasses.replace(cfg, **own))
 
 
 def check_keys(d: Any, allowed: set[str], where: str) -> dict[str, Any]:

@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from agv_common.config import replace_dotted, spec_of, validate
+from agv_common.config import DataclassInstance, replace_dotted, spec_of, validate
 from agv_common.errors import ConfigError
 
 __all__ = [
@@ -34,7 +34,7 @@ __all__ = [
     'read_params_file',
 ]
 
-C = TypeVar('C')
+C = TypeVar('C', bound=DataclassInstance)
 N = TypeVar('N', bound=Node)
 
 _TYPES = {
@@ -92,11 +92,11 @@ def declare_config(node: Node, cls: type[C], prefix: str = '') -> C:
     value raises ``ConfigError`` naming the parameter, before the node does anything.
     """
     values: dict[str, Any] = {}
-    defaults = cls()  # type: ignore[call-arg]
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    defaults = cls()
+    for f in dataclasses.fields(cls):
         default = getattr(defaults, f.name)
         name = f'{prefix}{f.name}'
-        if dataclasses.is_dataclass(default):
+        if dataclasses.is_dataclass(default) and not isinstance(default, type):  # a nested record
             values[f.name] = declare_config(node, type(default), f'{name}.')
             continue
         ptype = _TYPES.get(str(f.type).replace(' ', ''))
@@ -170,7 +170,7 @@ class DiagnosticsPublisher:
     def __init__(
         self,
         node: Node,
-        collect: Callable[[], list[tuple[str, int, str, Mapping[str, Any]]]],
+        collect: Callable[[], Sequence[tuple[str, int, str, Mapping[str, Any]]]],
         period_s: float = 1.0,
         hardware_id: str = '',
     ) -> None:

@@ -9,7 +9,7 @@ its position" is one matrix. Points are rows of an ``(N, 2)`` array. Also the pl
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,10 +89,23 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
 
 
-def yaw_of(q: object) -> float:
+class QuaternionLike(Protocol):
+    """x, y, z, w attributes, as a geometry_msgs Quaternion has."""
+
+    @property
+    def x(self) -> float: ...
+    @property
+    def y(self) -> float: ...
+    @property
+    def z(self) -> float: ...
+    @property
+    def w(self) -> float: ...
+
+
+def yaw_of(q: QuaternionLike) -> float:
     """Yaw [rad] of a quaternion with x, y, z, w attributes (a geometry_msgs Quaternion): the
     z angle of its ZYX Euler angles; 0 for an unset (all-zero) one, NaN for a non-finite one."""
-    x, y, z, w = q.x, q.y, q.z, q.w  # type: ignore[attr-defined]
+    x, y, z, w = q.x, q.y, q.z, q.w
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 

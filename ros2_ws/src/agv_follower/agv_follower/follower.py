@@ -13,7 +13,7 @@ Signs (REP-103): line distance > 0 means the line is to the left; yaw rate > 0 t
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Protocol
+from typing import Generic, NamedTuple, Protocol, TypeVar
 
 from agv_follower.config import FollowerConfig
 from agv_follower.perception import LineSample, Percept, Perception
@@ -22,10 +22,15 @@ from agv_follower.supervisor import Memberships, Recovery, Situation, dominant, 
 
 __all__ = ['Command', 'Follower', 'SteeringLaw']
 
+# A law's own record: a FollowerConfig subclass with the law's parameters (StanleyConfig, ...).
+Cfg = TypeVar('Cfg', bound=FollowerConfig)
+Cfg_contra = TypeVar('Cfg_contra', bound=FollowerConfig, contravariant=True)
 
-class SteeringLaw(Protocol):
-    """What a controller provides. ``counters`` joins the node's diagnostics; a nonzero count
-    named in ``warn_counters`` makes them a warning."""
+
+class SteeringLaw(Protocol[Cfg_contra]):
+    """What a controller provides, for its own config record (``SteeringLaw[StanleyConfig]``).
+    ``counters`` joins the node's diagnostics; a nonzero count named in ``warn_counters`` makes
+    them a warning."""
 
     counters: dict[str, int]
     warn_counters: tuple[str, ...]
@@ -34,7 +39,7 @@ class SteeringLaw(Protocol):
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
     ) -> Steer: ...
 
-    def reconfigure(self, cfg: FollowerConfig) -> None:
+    def reconfigure(self, cfg: Cfg_contra) -> None:
         """Take a record whose live parameters changed (the node validated it)."""
         ...
 
@@ -46,10 +51,10 @@ class Command(NamedTuple):
     fired: bool = True  # every engine the law consulted had a firing rule
 
 
-class Follower:
+class Follower(Generic[Cfg]):
     """One instance per node; ``on_line``/``on_range`` store inputs, ``step`` decides."""
 
-    def __init__(self, cfg: FollowerConfig, law: SteeringLaw) -> None:
+    def __init__(self, cfg: Cfg, law: SteeringLaw[Cfg]) -> None:
         self.cfg = cfg
         self.law = law
         self.perception = Perception(cfg)
@@ -63,7 +68,7 @@ class Follower:
         self.steps = 0
         self.blind = True  # some sonar is stale or silent (no range yet counts)
 
-    def reconfigure(self, cfg: FollowerConfig) -> None:
+    def reconfigure(self, cfg: Cfg) -> None:
         """Live parameters (speed limits, the law's gains) from the next step on; state is kept,
         so a change made while driving neither stops the cart nor forgets the line."""
         self.cfg = self.recovery.cfg = cfg

@@ -11,10 +11,11 @@ three of them; ``pose`` takes ``line/pose``, the tracker's fitted line at base_l
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Generic
 
 from geometry_msgs.msg import PolygonStamped, PoseStamped
 from rclpy.node import Node
@@ -25,23 +26,22 @@ from agv_common.cmd_vel import cmd_vel_message, cmd_vel_type
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config
 from agv_common.transforms import yaw_of
-from agv_follower.config import FollowerConfig
-from agv_follower.follower import Command, Follower, SteeringLaw
+from agv_follower.follower import Cfg, Command, Follower, SteeringLaw
 from agv_follower.perception import LineSample, chord_sample
 
 __all__ = ['FollowerNode']
 
 
-class FollowerNode(Node):
-    """A steering law in the follower core, wired to topics."""
+class FollowerNode(Node, Generic[Cfg]):
+    """A steering law in the follower core, wired to topics; ``Cfg`` is the law's record."""
 
     diagnostics_name = 'supervisor'
 
     def __init__(
         self,
         name: str,
-        config_cls: type[FollowerConfig],
-        make_law: Callable[[Any], SteeringLaw],
+        config_cls: type[Cfg],
+        make_law: Callable[[Cfg], SteeringLaw[Cfg]],
         **kwargs: Any,
     ) -> None:
         super().__init__(name, **kwargs)
@@ -62,13 +62,13 @@ class FollowerNode(Node):
             self.create_subscription(
                 Range,
                 f'sonar/{sonar}',
-                lambda m, n=sonar: self._on_range(n, m),
+                functools.partial(self._on_range, sonar),
                 qos_profile_sensor_data,
             )
         self.create_timer(1.0 / self.cfg.rate_hz, self._step)
         self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
 
-    def _reconfigure(self, cfg: FollowerConfig) -> None:
+    def _reconfigure(self, cfg: Cfg) -> None:
         self.core.reconfigure(cfg)
         self.cfg = cfg
 

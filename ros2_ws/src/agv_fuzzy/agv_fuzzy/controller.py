@@ -131,7 +131,7 @@ _SHIFT_SLACK_M = 0.05  # a shift this much beyond max_shift_m is still taken (cl
 class FuzzyLaw:
     """The fuzzy controller's steering law (agv_follower.SteeringLaw)."""
 
-    warn_counters = ('no_fire', 'engine_errors')
+    warn_counters: tuple[str, ...] = ('no_fire', 'engine_errors')
 
     def __init__(
         self, cfg: ControllerConfig, line: Engine, curve: Engine, obstacle: Engine

@@ -254,11 +254,11 @@ class Engine:
         a = np.array([row])
         compiled = self._compiled
         if compiled is not None:
-            outs, ok = compiled(a)
+            outs, oks = compiled(a)
             names = self.output_names
             return Evaluation(
                 {n: float(outs[0, i]) for i, n in enumerate(names)},
-                {n: bool(ok[0, i]) for i, n in enumerate(names)},
+                {n: bool(oks[0, i]) for i, n in enumerate(names)},
             )
         fire = self._firing(a)[0]
         outputs: dict[str, float] = {}
@@ -524,10 +524,10 @@ class Engine:
         yl = np.where(same, np.roll(y, 1, axis=1), yl)
         qq = np.where(valid, q, xl)
 
-        def area(x1, y1, x2, y2):  # type: ignore[no-untyped-def]
+        def area(x1: np.ndarray, y1: np.ndarray, x2: np.ndarray, y2: np.ndarray) -> np.ndarray:
             return (x2 - x1) * (y1 + y2) / 2.0
 
-        def moment(x1, y1, x2, y2):  # type: ignore[no-untyped-def]
+        def moment(x1: np.ndarray, y1: np.ndarray, x2: np.ndarray, y2: np.ndarray) -> np.ndarray:
             return (x2 - x1) * (x1 * (2.0 * y1 + y2) + x2 * (y1 + 2.0 * y2)) / 6.0
 
         da = area(xl, yl, qq, y) + area(qq, y, xr, yr) - area(xl, yl, xr, yr)

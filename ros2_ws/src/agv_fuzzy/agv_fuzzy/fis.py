@@ -224,21 +224,21 @@ def loads_fis(text: str, where: str = '<fis>', default_points: int = 201) -> Rul
             msg = f'{where}:{n_}: rule needs {len(inputs)} input and {len(outputs)} output indices'
             raise FisError(msg)
         clauses = []
-        for v, idx in zip(inputs, ins, strict=True):
+        for var, idx in zip(inputs, ins, strict=True):
             if idx == 0:
                 continue
-            if abs(idx) > len(v.sets):
-                msg = f'{where}:{n_}: input {v.name!r} has no set number {abs(idx)}'
+            if abs(idx) > len(var.sets):
+                msg = f'{where}:{n_}: input {var.name!r} has no set number {abs(idx)}'
                 raise FisError(msg)
-            clauses.append(Clause(v.name, list(v.sets)[abs(idx) - 1], idx < 0))
+            clauses.append(Clause(var.name, list(var.sets)[abs(idx) - 1], idx < 0))
         cons = []
-        for v, idx in zip(outputs, outs, strict=True):
+        for var, idx in zip(outputs, outs, strict=True):
             if idx == 0:
                 continue
-            if not 0 < idx <= len(v.sets):
-                msg = f'{where}:{n_}: output {v.name!r} has no set number {idx}'
+            if not 0 < idx <= len(var.sets):
+                msg = f'{where}:{n_}: output {var.name!r} has no set number {idx}'
                 raise FisError(msg)
-            cons.append((v.name, list(v.sets)[idx - 1]))
+            cons.append((var.name, list(var.sets)[idx - 1]))
         conn = 'and' if m.group(4) == '1' else 'or'
         rules.append(Rule(tuple(clauses), tuple(cons), conn, float(m.group(3))))
     if len(rules) != counts['NumRules']:

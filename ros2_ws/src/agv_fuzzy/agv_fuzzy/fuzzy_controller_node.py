@@ -22,7 +22,7 @@ def make_law(cfg: ControllerConfig) -> FuzzyLaw:
     return FuzzyLaw(cfg, *engines)
 
 
-class FuzzyControllerNode(FollowerNode):
+class FuzzyControllerNode(FollowerNode[ControllerConfig]):
     """Line and sonar ranges in, ``cmd_vel`` out, at ``rate_hz`` on the node clock."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -10,6 +10,8 @@ output samples and slopes); the result agrees with the NumPy path to rounding (t
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from types import ModuleType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,7 +22,7 @@ if TYPE_CHECKING:
 MIN_FIRING = 1e-9  # a rule firing below this counts as not firing, here and in Engine
 
 
-def _numba():  # type: ignore[no-untyped-def]
+def _numba() -> ModuleType | None:
     """numba, imported on first use: it costs about 50 MB, which a node that never runs a batch
     should not pay."""
     try:
@@ -44,9 +46,10 @@ def available() -> bool:
 
 def _pad(arrays: list[np.ndarray], fill: float | int, dtype: type) -> np.ndarray:
     shape = [len(arrays)] + [max(a.shape[k] for a in arrays) for k in range(arrays[0].ndim)]
-    out = np.full(shape, fill, dtype=dtype)
+    out: np.ndarray = np.full(shape, fill, dtype=dtype)
     for i, a in enumerate(arrays):
-        out[(i, *tuple(slice(0, n) for n in a.shape))] = a
+        where: tuple[int | slice, ...] = (i, *tuple(slice(0, n) for n in a.shape))
+        out[where] = a
     return out
 
 
@@ -61,6 +64,7 @@ class CompiledBatch:
                 msg = 'numba is not installed'
                 raise RuntimeError(msg)
             _batch = numba.njit(cache=True, nogil=True, fastmath=True, boundscheck=False)(_batch_py)
+        self._kernel: Callable[..., None] = _batch
         e = engine
         self.in_x = _pad([t[0] for t in e._in_tables], np.inf, np.float64)  # (I, N)
         self.in_n = np.array([len(t[0]) for t in e._in_tables], dtype=np.int64)
@@ -139,7 +143,7 @@ class CompiledBatch:
     def __call__(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         outs = np.empty((len(a), len(self.o_n)))
         fired = np.empty((len(a), len(self.o_n)), dtype=np.bool_)
-        _batch(
+        self._kernel(
             np.ascontiguousarray(a, dtype=np.float64),
             self.in_x,
             self.in_n,
@@ -211,7 +215,7 @@ def _batch_py(
     min_firing,
     outs,
     fired,
-):  # type: ignore[no-untyped-def]
+):
     and_prod, or_probor, imp_min, agg_max = flags[0], flags[1], flags[2], flags[3]
     rows, n_in = a.shape
     n_rules, width = clauses.shape
@@ -367,4 +371,4 @@ def _batch_py(
                 fired[r, o] = False
 
 
-_batch = None
+_batch: Callable[..., None] | None = None  # _batch_py compiled, on first use

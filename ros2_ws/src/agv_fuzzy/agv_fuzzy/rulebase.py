@@ -316,8 +316,8 @@ def parse_rule(text: str) -> Rule:
         raise RuleBaseError(msg)
     consequent: list[tuple[str, str]] = []
     parts = ' '.join(tail).split(',')
-    for part in parts:
-        p = part.split()
+    for conclusion in parts:
+        p = conclusion.split()
         if len(p) != 3 or p[1].lower() != 'is':
             msg = f'expected "<output> is <set>" after "then" in {text!r}'
             raise RuleBaseError(msg)
@@ -350,7 +350,7 @@ def _err(node: yaml.Node, where: str, what: str) -> RuleBaseError:
 
 
 def _value(node: yaml.Node) -> Any:
-    return yaml.SafeLoader('').construct_object(node, deep=True)  # type: ignore[no-untyped-call]
+    return yaml.SafeLoader('').construct_object(node, deep=True)
 
 
 def _mapping(node: yaml.Node, where: str, what: str) -> list[tuple[str, yaml.Node]]:

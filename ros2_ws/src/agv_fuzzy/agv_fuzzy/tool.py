@@ -126,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
             plot_membership(rb, Path(a.png))
         elif a.cmd == 'surface':
             eng = Engine(rb)
-            names = tuple(a.inputs) if a.inputs else eng.input_names[:2]
-            if len(names) < 2:
+            names: tuple[str, ...] = tuple(a.inputs) if a.inputs else eng.input_names[:2]
+            if len(names) != 2:  # --inputs takes two; fewer when the rule base has one input
                 msg = 'a surface needs two inputs'
                 raise FuzzyError(msg)
             output = a.output or eng.output_names[0]

@@ -95,7 +95,7 @@ def measure(
     if mode != 'render':
         msg = f"mode: 'project' or 'render', got {mode!r}"
         raise ConfigError(msg)
-    img = np.full((h, w), 40.0, np.float32)
+    img: np.ndarray = np.full((h, w), 40.0, np.float32)
     for (u, v), z in zip(uv, depth, strict=True):
         r = camera.cfg.focal_px * TARGET_RADIUS_M / z
         centre = (round(u * 16), round(v * 16))

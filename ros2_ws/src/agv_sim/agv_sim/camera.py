@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -31,7 +31,7 @@ from agv_common.config import param, validate
 from agv_common.errors import ConfigError
 from agv_sim.coverage import Coverage
 from agv_sim.image_noise import GaussianNoise
-from agv_sim.world import Line, World
+from agv_sim.world import Line, Terrain, World
 
 __all__ = [
     'CameraConfig',
@@ -277,7 +277,7 @@ class CameraRenderer:
         else:
             out = self._noise.compose(self._render_general(pose, t_s, event))
         if cfg.encoding == 'bgr8':
-            return cv2.cvtColor(out, cv2.COLOR_GRAY2BGR)
+            return cast('NDArray[np.uint8]', cv2.cvtColor(out, cv2.COLOR_GRAY2BGR))  # cv2: no dtype
         return out
 
     def _levels(self) -> tuple[float, float]:
@@ -314,7 +314,7 @@ class CameraRenderer:
                 cx = int(w * (0.3 + 0.4 * math.sin(t_s)))
                 cv2.ellipse(img, (cx, int(0.6 * h)), (w // 4, h // 5), 0, 0, 360, 255.0, -1)
         if cfg.blur_sigma_px > 0.0:
-            img = cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px)
+            img = cast('NDArray[np.float32]', cv2.GaussianBlur(img, (0, 0), cfg.blur_sigma_px))
         return img
 
     def _paint_polygons(self, bound: Array) -> list[Array]:
@@ -455,9 +455,9 @@ def _runs(mask: NDArray[np.bool_]) -> list[slice]:
     return [slice(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
 
 
-def _secant_hills(terrain: object, origin: Array, d: Array, t0: Array) -> Array:
+def _secant_hills(terrain: Terrain, origin: Array, d: Array, t0: Array) -> Array:
     """Refine ray parameters t where o + t d meets z = terrain(x, y), by secant steps."""
-    height = terrain.height  # type: ignore[attr-defined]
+    height = terrain.height
 
     def g(t: Array) -> Array:
         p = origin + t[:, None] * d

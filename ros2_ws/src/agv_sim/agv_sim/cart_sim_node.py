@@ -14,6 +14,7 @@ node whose subscription matched late still learns the time it has to answer.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -99,7 +100,7 @@ class CartSimNode(Node):
             self.create_subscription(
                 import_message(t.type_name),
                 t.topic,
-                lambda _msg, name=t.topic: self._heard(name),
+                functools.partial(self._heard, t.topic),
                 qos_profile_sensor_data,
                 raw=True,
             )
@@ -115,7 +116,7 @@ class CartSimNode(Node):
     def port(self) -> int:
         return self.sim.server.port if self.sim.server else 0
 
-    def _heard(self, topic: str) -> None:
+    def _heard(self, topic: str, _data: bytes) -> None:
         self.gate.heard(topic, self.sim.time_s)
         if self.cfg.real_time_factor == 0.0:
             self._tick()

@@ -13,6 +13,7 @@ import contextlib
 import selectors
 import socket
 from collections import Counter
+from typing import cast
 
 from agv_common.errors import ConfigError
 
@@ -50,22 +51,22 @@ class LoopbackServer:
         ``read=False`` leaves their bytes waiting in the kernel (a frozen device)."""
         got: list[tuple[socket.socket, bytes]] = []
         for key, _ in self._sel.select(timeout=0):
-            sock = key.fileobj
+            sock = cast(socket.socket, key.fileobj)  # only sockets are registered
             if sock is self._listen:
                 self._accept()
                 continue
             if not read:
                 continue
             try:
-                data = sock.recv(65536)  # type: ignore[union-attr]
+                data = sock.recv(65536)
             except (BlockingIOError, InterruptedError):
                 continue
             except OSError:
                 data = b''
             if data:
-                got.append((sock, data))  # type: ignore[arg-type]
+                got.append((sock, data))
             else:
-                self.drop(sock)  # type: ignore[arg-type]
+                self.drop(sock)
         for conn, backlog in list(self._backlog.items()):
             if backlog:
                 self.send(conn, b'')

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 from agv_common.transforms import wrap_angle
 from agv_sim.camera import CameraConfig, CameraRenderer, PinholeCamera, Pose3D
 from agv_sim.world import World, world_from_dict
+
+if TYPE_CHECKING:
+    from agv_vision.tracker import LineTracker
 
 __all__ = ['CASES', 'Case', 'Frame', 'Score', 'evaluate', 'frames']
 
@@ -77,7 +80,7 @@ def _arc(radius: float) -> dict:
 
 def _exposure(gain: float) -> Effect:
     def apply(img: Image, _k: int, _f: Frame) -> Image:
-        return cv2.convertScaleAbs(img, alpha=gain)
+        return cast(Image, cv2.convertScaleAbs(img, alpha=gain))  # cv2's stubs drop the dtype
 
     return apply
 
@@ -138,7 +141,7 @@ def _streak(camera: PinholeCamera) -> Effect:
         level = int(np.percentile(img, 99.5))
         out = img.copy()
         out[band] = np.maximum(out[band], level)
-        return cv2.GaussianBlur(out, (0, 0), 0.8)
+        return cast(Image, cv2.GaussianBlur(out, (0, 0), 0.8))  # cv2's stubs drop the dtype
 
     return apply
 
@@ -203,7 +206,7 @@ def frames(case: Case, seed: int = 0) -> Iterator[tuple[Image, Frame]]:
         yield img, truth
 
 
-def evaluate(case: Case, make_tracker: Callable[[], object], seed: int = 0) -> Score:
+def evaluate(case: Case, make_tracker: Callable[[], LineTracker], seed: int = 0) -> Score:
     """Run a fresh tracker (``make_tracker()``, an ``agv_vision`` LineTracker) over the case."""
     from agv_vision.tracker import Motion
 
@@ -211,7 +214,7 @@ def evaluate(case: Case, make_tracker: Callable[[], object], seed: int = 0) -> S
     n = tracked = wrong = 0
     worst_d = worst_a = worst_k = 0.0
     for img, f in frames(case, seed):
-        res = tracker.process(img, Motion(*f.motion))  # type: ignore[attr-defined]
+        res = tracker.process(img, Motion(*f.motion))
         n += 1
         if res.line is None:
             continue

@@ -144,7 +144,8 @@ class Line:
                 self.project_near(p[i : i + _NEAR_CHUNK], c[i : i + _NEAR_CHUNK], window_m)
                 for i in range(0, len(p), _NEAR_CHUNK)
             ]
-            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore[return-value]
+            dist, heading, arc = (np.concatenate(x) for x in zip(*parts, strict=True))
+            return dist, heading, arc
         _, start, seg, len2, _ = self._segments
         arc = self.arclength
         n = len(seg)

@@ -99,7 +99,7 @@ class SonarDriverConfig:
 
     def __post_init__(self) -> None:
         n = len(self.names)
-        lists = {
+        lists: dict[str, list[int] | list[float]] = {
             'ids': self.ids,
             'mount_x_m': self.mount_x_m,
             'mount_y_m': self.mount_y_m,

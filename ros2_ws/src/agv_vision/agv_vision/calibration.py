@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -119,7 +119,7 @@ class Calibration:
             q = m[:, :2]
             _check_cond(q, 'Q = [[A11, A12], [A21, A22]] (eq. 19)')
             b = uv - m[:, 3] - m[:, 2] * z_m
-            return np.linalg.solve(q, b.T).T
+            return cast(Array, np.linalg.solve(q, b.T).T)  # float64 in, float64 out
         h = self.plane_homography(z_m)
         rhs = np.column_stack([uv, np.ones(len(uv))])
         x = np.linalg.solve(h, rhs.T).T

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import combinations
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -325,7 +325,7 @@ class LineTracker:
             k = max(3, 2 * math.ceil(0.6 * cfg.max_width_ratio * widest) + 1)  # > widest blob
             self._kernels.append(cv2.getStructuringElement(cv2.MORPH_RECT, (k, 1)))
         self._h = calibration.plane_matrix(cfg.ground_z_m)  # ground plane -> image
-        self._h_inv = np.linalg.inv(self._h)
+        self._h_inv = cast(Array, np.linalg.inv(self._h))  # float64 in, float64 out
         # Each window's centre row is a straight line on the ground plane (a homography maps lines
         # to lines): where a predicted curve crosses it is a quadratic, no sampling needed.
         ends = np.array([[[0.0, r], [w - 1.0, r]] for r in cfg.window_rows_px]).reshape(-1, 2)
@@ -547,7 +547,8 @@ class LineTracker:
         cfg = self.cfg
         x0, y0, x1, y1 = box
         crop = cv2.blur(gray[y0:y1, x0:x1], (3, 3))
-        hat = cv2.morphologyEx(crop, self._op, self._kernels[k])
+        # uint8 in, uint8 out: cv2's stubs drop the dtype
+        hat = cast('NDArray[np.uint8]', cv2.morphologyEx(crop, self._op, self._kernels[k]))
         peak = cv2.minMaxLoc(hat)[1]
         if peak < cfg.min_contrast:
             return []
@@ -734,4 +735,5 @@ def decode_image(
     rows = buf.reshape(height, step)[:, : width * ch]
     if ch == 1:
         return rows
-    return cv2.cvtColor(rows.reshape(height, width, ch), _TO_GRAY[encoding])
+    gray = cv2.cvtColor(rows.reshape(height, width, ch), _TO_GRAY[encoding])
+    return cast('NDArray[np.uint8]', gray)  # cv2's stubs drop the dtype
