@@ -80,7 +80,7 @@ class SonarDriverConfig:
 
     def __post_init__(self) -> None:
         n = len(self.names)
-        lists = {'ids': self.ids}
+        lists: dict[str, list[int]] = {'ids': self.ids}
         for key, values in lists.items():
             if len(values) != n:
                 msg = f'SonarDriverConfig.{key} has {len(values)} entries, names has {n}'
