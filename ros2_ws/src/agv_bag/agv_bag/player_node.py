@@ -8,6 +8,7 @@ recorded ``/clock`` is then not replayed, so there is one time source).
 
 from __future__ import annotations
 
+import functools
 import sys
 from collections import Counter
 from typing import Any
@@ -80,7 +81,7 @@ class PlayerNode(Node):
                 except UnknownTypeError as err:
                     raise ConfigError(f"parameter 'lockstep_topics': {err}") from None
                 self._answer_subs[topic] = self.create_subscription(
-                    cls, topic, lambda _m, t=topic: self._on_answer(t), 100
+                    cls, topic, functools.partial(self._on_answer_msg, topic), 100
                 )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_at_ns = self._steady.now().nanoseconds + round(self.cfg.start_delay_s * 1e9)
@@ -96,6 +97,9 @@ class PlayerNode(Node):
     @property
     def finished(self) -> bool:
         return self.playback.finished
+
+    def _on_answer_msg(self, topic: str, _msg: Any) -> None:
+        self._on_answer(topic)
 
     def _on_answer(self, topic: str) -> None:
         if self.lockstep is not None:

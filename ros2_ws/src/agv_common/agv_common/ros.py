@@ -313,8 +313,9 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
         # metadata) runs before the grace period: on a loaded host it took more than 5 s, and
         # the bag was left without metadata.yaml (seen twice in eight recordings).
         try:
-            if node is not None and callable(getattr(node, 'close', None)):
-                node.close()
+            close = getattr(node, 'close', None)
+            if callable(close):
+                close()
         finally:
             # rclpy's destroy_node can wait for ever on handles a wait interrupted by the
             # signal still holds (seen about once in five CI runs, in galil_servo and

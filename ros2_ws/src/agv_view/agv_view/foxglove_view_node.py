@@ -15,6 +15,7 @@ modules ``scene``, ``frames``, ``images`` and ``plots``.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -180,13 +181,16 @@ class FoxgloveViewNode(Node):
         self.create_subscription(PoseStamped, 'line/pose', self._on_line_pose, 10)
         for name in cfg.sonar_names:
             self.create_subscription(
-                Range, f'sonar/{name}', lambda m, name=name: self._on_range(name, m), sensor
+                Range, f'sonar/{name}', functools.partial(self._on_range, name), sensor
             )
         self.create_subscription(
-            Image, 'camera/image_raw', lambda m: self._on_image('/camera/image', m), sensor
+            Image, 'camera/image_raw', functools.partial(self._on_image, '/camera/image'), sensor
         )
         self.create_subscription(
-            Image, 'line/debug_image', lambda m: self._on_image('/camera/debug_image', m), sensor
+            Image,
+            'line/debug_image',
+            functools.partial(self._on_image, '/camera/debug_image'),
+            sensor,
         )
         self.create_subscription(JointState, 'joint_states', self._on_joints, 10)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
@@ -366,7 +370,7 @@ class FoxgloveViewNode(Node):
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()
-            self.server = None
+            del self.server  # stopped once: a second destroy_node finds none
         super().destroy_node()
 
 

@@ -64,7 +64,7 @@ def image_message(
     quality: int = 80,
 ) -> CompressedImage | RawImage:
     """A Foxglove image of a sensor_msgs/Image's fields: JPEG (``fmt='jpeg'``) or raw."""
-    img = to_array(encoding, width, height, step, data)
+    img: np.ndarray = to_array(encoding, width, height, step, data)  # cvtColor: another dtype
     ts = timestamp(stamp_ns)
     if fmt == 'raw':
         return RawImage(

@@ -97,7 +97,7 @@ def timestamp(ns: int) -> Timestamp:
     return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
 
 
-def _pt(p: Sequence[float]) -> Point3:
+def _pt(p: Sequence[float] | Array) -> Point3:
     return Point3(x=float(p[0]), y=float(p[1]), z=float(p[2]) if len(p) > 2 else 0.0)
 
 
