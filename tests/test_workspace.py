@@ -210,7 +210,8 @@ def test_nodes_started_with_ros2_run_drive_the_cart_across_processes(
 def test_colcon_test_runs_a_packages_own_tests(install: Path) -> None:
     """Each package's tests live in its test/ directory, where `colcon test` finds them."""
     for pkg in EXPECTED:
-        assert list((ROOT / 'ros2_ws' / 'src' / pkg / 'test').glob('test_*.py')), pkg
+        if (ROOT / 'ros2_ws' / 'src' / pkg / 'setup.py').is_file():  # tf2_msgs: interfaces only
+            assert list((ROOT / 'ros2_ws' / 'src' / pkg / 'test').glob('test_*.py')), pkg
     base = install.parent
     colcon = shutil.which('colcon', path=str(VENV_BIN)) or 'colcon'
     r = _run(
