@@ -5,9 +5,10 @@ lose: every finished MCAP chunk is flushed to the file at once, and ``flush()`` 
 chunk early (sqlite3: commits), which the recorder calls on a timer, so at most the last unflushed
 chunk is lost and ``agv_bag.repair`` can rebuild the index and metadata.
 
-rosbags 0.11 (pinned) labels its bags ``ros_distro: rosbags`` and leaves the type hash out of the
-MCAP channels; rosbag2 on Jazzy writes ``jazzy`` and a ``topic_type_hash`` beside each channel's
-``offered_qos_profiles``, so ``_JazzyWriter`` writes them as rosbag2 does.
+rosbags 0.11 (pinned) labels its bags ``ros_distro: rosbags`` (metadata.yaml, and the sqlite3
+``schema`` and ``metadata`` tables) and leaves the type hash out of the MCAP channels; rosbag2 on
+Jazzy writes ``jazzy`` and a ``topic_type_hash`` beside each channel's ``offered_qos_profiles``,
+so ``_JazzyWriter`` writes them as rosbag2 does.
 """
 
 from __future__ import annotations
@@ -89,10 +90,21 @@ class _JazzyMcap(McapWriter):
         super().close(version, _distro(metadata))
 
 
+class _JazzySqlite3(Sqlite3Writer):
+    """rosbags' sqlite3 writer with rosbag2's distro in its ``schema`` table and the metadata
+    row (rosbags writes ``rosbags`` in both)."""
+
+    SQLITE_SCHEMA = Sqlite3Writer.SQLITE_SCHEMA.replace("'rosbags'", f"'{ROS_DISTRO}'")
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _distro(metadata))
+
+
 class _JazzyWriter(Writer):
     STORAGE_PLUGINS: Mapping[StoragePlugin, type[StorageWriter]] = {
         **Writer.STORAGE_PLUGINS,
         StoragePlugin.MCAP: _JazzyMcap,
+        StoragePlugin.SQLITE3: _JazzySqlite3,
     }
 
     def close(self) -> None:

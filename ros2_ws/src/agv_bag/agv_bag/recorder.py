@@ -21,6 +21,7 @@ from rosbags.interfaces import Qos
 from agv_bag.bagfile import STORAGES, BagWriter, normalise_type
 from agv_bag.errors import BagError
 from agv_common.config import param
+from agv_description.cart import default_description
 
 __all__ = [
     'DEFAULT_TOPICS',
@@ -32,14 +33,7 @@ __all__ = [
     'resolve_types',
 ]
 
-SONAR_NAMES = (
-    'left_corner',
-    'left_front',
-    'center_left',
-    'center_right',
-    'right_front',
-    'right_corner',
-)
+SONAR_NAMES = tuple(m.name for m in default_description().sonars)  # the cart's URDF
 KNOWN_TYPES = {
     'camera/image_raw': 'sensor_msgs/msg/Image',
     'line/pose': 'geometry_msgs/msg/PoseStamped',

@@ -58,6 +58,17 @@ def test_written_bag_reads_back_in_order_with_qos_and_version_9(
     recs = list(read_bag(tmp_path / 'b', ['cmd_vel']))
     assert [decode(r.data, r.msgtype).linear.x for r in recs] == [0.1 * i for i in range(10)]
     assert [r.t_ns for r in recs] == sorted(r.t_ns for r in recs)
+    assert 'ros_distro: jazzy' in (tmp_path / 'b' / 'metadata.yaml').read_text()
+    if storage == 'sqlite3':  # rosbag2's own tables say which distro wrote the bag
+        import sqlite3
+
+        db = sqlite3.connect(tmp_path / 'b' / 'b.db3')
+        try:
+            assert db.execute('SELECT ros_distro FROM schema').fetchone() == ('jazzy',)
+            (meta,) = db.execute('SELECT metadata FROM metadata').fetchone()
+            assert 'ros_distro: jazzy' in meta
+        finally:
+            db.close()
 
 
 def test_mcap_reader_reads_the_bag_and_decodes_schemas(tmp_path: Path) -> None:
