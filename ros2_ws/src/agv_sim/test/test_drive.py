@@ -9,6 +9,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from drive_rig import SIM_TIME, Rig
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
+from tf2_msgs.msg import TFMessage
 
 from agv_common.testing import ros_graph
 from agv_motion.galil_servo_node import GalilServoNode
@@ -32,6 +33,28 @@ def test_twist_drives_the_cart_straight_and_odometry_agrees_with_ground_truth() 
         assert ox == pytest.approx(tx, abs=0.03)
         assert abs(oy) < 0.01 and abs(oyaw) < 0.005
         assert rig.truth.twist.twist.linear.x == pytest.approx(1.0, abs=0.02)
+
+
+def test_galil_servo_publishes_odom_to_base_link_on_tf_with_each_odometry() -> None:
+    with ros_graph() as g:
+        rig = Rig(g)
+        tf: list[TFMessage] = []
+        rig.probe.create_subscription(TFMessage, '/tf', tf.append, 100)
+        rig.drive(0.6, 0.3, 2.0)
+        odom = rig.odom
+        assert odom is not None and tf
+        mine = [t for m in tf for t in m.transforms if t.child_frame_id == 'base_link']
+        assert all(t.header.frame_id == 'odom' for t in mine)
+        t = min(mine, key=lambda t: abs(_s(t.header.stamp) - _s(odom.header.stamp)))
+        assert _s(t.header.stamp) == _s(odom.header.stamp)  # stamped as its odometry
+        assert t.transform.translation.x == odom.pose.pose.position.x
+        assert t.transform.translation.y == odom.pose.pose.position.y
+        assert t.transform.rotation == odom.pose.pose.orientation
+        assert t.transform.translation.x > 0.3  # it moved
+
+
+def _s(stamp: object) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9  # type: ignore[attr-defined]
 
 
 def test_twist_pivots_the_cart_in_place() -> None:
