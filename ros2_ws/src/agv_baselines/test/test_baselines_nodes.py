@@ -192,3 +192,11 @@ def test_live_parameters_apply_while_driving_and_bad_values_are_refused_with_a_r
 
 def _twist(c: Any) -> Twist:
     return c.twist if isinstance(c, TwistStamped) else c
+
+
+def test_use_sim_time_still_changes_at_run_time() -> None:
+    with ros_graph() as g:
+        ctl = g.add(StanleyNode(context=g.context, **_params('stanley')))
+        r = ctl.set_parameters([Parameter('use_sim_time', value=False)])[0]
+        assert r.successful, r.reason
+        assert not ctl.get_parameter('use_sim_time').value

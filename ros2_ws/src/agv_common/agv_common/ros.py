@@ -131,8 +131,16 @@ def accept_live_changes(
     """
     from rcl_interfaces.msg import SetParametersResult
 
+    fields = {f.name for f in dataclasses.fields(current())}
+
     def on_set(params: list[Parameter]) -> SetParametersResult:
-        mine = {p.name[len(prefix) :]: p.value for p in params if p.name.startswith(prefix)}
+        # Only the record's own names: use_sim_time, qos_overrides and a node's other parameters
+        # (declared later, or rclpy's) are not this callback's to judge.
+        mine = {
+            p.name[len(prefix) :]: p.value
+            for p in params
+            if p.name.startswith(prefix) and p.name[len(prefix) :].split('.')[0] in fields
+        }
         if not mine:
             return SetParametersResult(successful=True)
         try:
