@@ -22,11 +22,16 @@ ROOT = Path(__file__).resolve().parents[4]
 SRC = ROOT / 'ros2_ws' / 'src'
 
 
-def _start(bag: Path) -> subprocess.Popen[bytes]:
+def _env() -> dict[str, str]:
+    """This environment with the sources of the recorder and what it imports first."""
     env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(SRC / 'agv_common'), str(SRC / 'agv_bag'), env.get('PYTHONPATH', '')]
-    )
+    paths = [str(SRC / p) for p in ('agv_common', 'agv_description', 'agv_bag')]
+    env['PYTHONPATH'] = os.pathsep.join([*paths, env.get('PYTHONPATH', '')])
+    return env
+
+
+def _start(bag: Path) -> subprocess.Popen[bytes]:
+    env = _env()
     cmd = [
         sys.executable,
         '-m',
@@ -106,8 +111,7 @@ def test_player_process_with_its_params_file_plays_the_bag_and_exits(tmp_path: P
     for i in range(5):
         w.write('cmd_vel', i * 10_000_000, encode(Twist()))
     w.close()
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join([str(SRC / 'agv_common'), str(SRC / 'agv_bag')])
+    env = _env()
     params = SRC / 'agv_bag' / 'config' / 'player.yaml'
     cmd = [
         sys.executable,
@@ -127,8 +131,7 @@ def test_player_process_with_its_params_file_plays_the_bag_and_exits(tmp_path: P
 
 
 def test_recorder_process_refuses_a_bad_storage_with_status_2(tmp_path: Path) -> None:
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join([str(SRC / 'agv_common'), str(SRC / 'agv_bag')])
+    env = _env()
     params = SRC / 'agv_bag' / 'config' / 'recorder.yaml'
     cmd = [
         sys.executable,
