@@ -222,7 +222,9 @@ def test_colcon_test_runs_a_packages_own_tests(install: Path) -> None:
         timeout=300,
     )
     assert r.returncode == 0, r.stdout + r.stderr
-    result = _run(install, f'{colcon} test-result --test-result-base {base}/build')
+    result = _run(
+        install, f'{colcon} --log-base {base}/log test-result --test-result-base {base}/build'
+    )
     summary = result.stdout.split('Summary: ')[-1]
     assert int(summary.split(' tests')[0]) >= 10, result.stdout
     assert ' 0 errors, 0 failures' in summary, result.stdout
