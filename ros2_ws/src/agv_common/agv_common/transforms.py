@@ -20,6 +20,7 @@ __all__ = [
     'apply',
     'quaternion_from_matrix',
     'quaternion_from_rpy',
+    'quaternion_multiply',
     'rotation',
     'rotation_matrix',
     'scaling',
@@ -82,6 +83,20 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, f
         cr * sp * cy + sr * cp * sy,
         cr * cp * sy - sr * sp * cy,
         cr * cp * cy + sr * sp * sy,
+    )
+
+
+def quaternion_multiply(
+    a: tuple[float, float, float, float], b: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    """The rotation ``a`` then ``b`` in ``a``'s frame (Hamilton product, (x, y, z, w))."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
 
 

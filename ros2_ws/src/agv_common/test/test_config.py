@@ -95,3 +95,10 @@ def test_quaternion_helpers_agree_with_scipy_rotation() -> None:
     assert (rotation_matrix(0.0, 0.0, 0.0, 0.0) == np.eye(3)).all()
     assert (rotation_matrix(math.nan, 0.0, 0.0, 1.0) == np.eye(3)).all()
     assert yaw_of(SimpleNamespace(x=0.0, y=0.0, z=0.0, w=0.0)) == 0.0
+    from agv_common.transforms import quaternion_multiply
+
+    a, b = (
+        Rotation.from_euler('ZYX', [0.3, -0.2, 0.1]),
+        Rotation.from_euler('ZYX', [-1.0, 0.4, 2.0]),
+    )
+    np.testing.assert_allclose(quaternion_multiply(a.as_quat(), b.as_quat()), (a * b).as_quat())

@@ -22,7 +22,7 @@ from tf2_msgs.msg import TFMessage
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
-from agv_common.transforms import quaternion_from_rpy
+from agv_common.transforms import quaternion_multiply
 from agv_description.cart import Joint, default_urdf_path, load_description
 
 __all__ = ['DescriptionPublisherConfig', 'DescriptionPublisherNode', 'main', 'transform']
@@ -37,17 +37,20 @@ class DescriptionPublisherConfig:
 
 def transform(joint: Joint, stamp: Any, angle_rad: float = 0.0) -> TransformStamped:
     """The joint's parent -> child transform; a moving joint turned by ``angle_rad`` about its
-    axis (the wheels turn about y)."""
+    axis (in the joint frame, after the origin's rotation, as URDF defines it)."""
     t = TransformStamped()
     t.header.stamp = stamp
     t.header.frame_id = joint.parent
     t.child_frame_id = joint.child
     t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = joint.xyz
-    roll, pitch, yaw = joint.rpy
-    ax, ay, az = joint.axis
-    roll, pitch, yaw = roll + ax * angle_rad, pitch + ay * angle_rad, yaw + az * angle_rad
-    q = t.transform.rotation
-    q.x, q.y, q.z, q.w = quaternion_from_rpy(roll, pitch, yaw)
+    q = joint.quaternion
+    if angle_rad:
+        ax, ay, az = joint.axis
+        n = math.sqrt(ax * ax + ay * ay + az * az) or 1.0
+        s = math.sin(angle_rad / 2.0) / n
+        q = quaternion_multiply(q, (ax * s, ay * s, az * s, math.cos(angle_rad / 2.0)))
+    r = t.transform.rotation
+    r.x, r.y, r.z, r.w = q
     return t
 
 
