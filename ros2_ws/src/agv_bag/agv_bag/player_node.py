@@ -81,7 +81,7 @@ class PlayerNode(Node):
                 except UnknownTypeError as err:
                     raise ConfigError(f"parameter 'lockstep_topics': {err}") from None
                 self._answer_subs[topic] = self.create_subscription(
-                    cls, topic, functools.partial(self._on_answer_msg, topic), 100
+                    cls, topic, functools.partial(self._on_answer, topic), 100
                 )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_at_ns = self._steady.now().nanoseconds + round(self.cfg.start_delay_s * 1e9)
@@ -98,10 +98,7 @@ class PlayerNode(Node):
     def finished(self) -> bool:
         return self.playback.finished
 
-    def _on_answer_msg(self, topic: str, _msg: Any) -> None:
-        self._on_answer(topic)
-
-    def _on_answer(self, topic: str) -> None:
+    def _on_answer(self, topic: str, _msg: Any = None) -> None:
         if self.lockstep is not None:
             self.lockstep.heard(topic, self._clock_now_ns)
 

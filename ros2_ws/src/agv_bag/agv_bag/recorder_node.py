@@ -7,7 +7,8 @@ counts its drops per topic in diagnostics. A message is stamped with the node cl
 (sim time with ``use_sim_time``). A topic is added to the bag at its first message, under its
 fully qualified name, with the QoS its publishers offer. Topics of unknown type are retried on a
 timer until a publisher shows its type. SIGINT and SIGTERM end the spin through rclpy's signal
-handlers and ``node_main`` calls ``destroy_node``, which drains the queue and closes the bag;
+handlers and ``node_main`` calls ``close``, which drains the queue and closes the bag, before
+the shutdown grace period starts;
 ``flush_period_s`` bounds what a hard kill loses (``bag_repair`` rebuilds such a bag).
 """
 

@@ -22,6 +22,7 @@ from typing import Any
 
 from agv_bag.bagfile import bag_info
 from agv_bag.errors import BagError
+from agv_common.cmd_vel import TYPE_NAMES
 from agv_common.share import share_path
 
 __all__ = ['PERCEPTION', 'controller_answer', 'custom_data', 'main', 'replay_launches']
@@ -64,8 +65,7 @@ def controller_answer(launch: dict[str, Any], params: dict[str, Any]) -> str:
     if not rate > 0.0:
         msg = f'{launch["executable"]}: rate_hz {rate} is not positive'
         raise BagError(msg)
-    msgtype = 'TwistStamped' if values.get('use_stamped', True) else 'Twist'
-    return f'cmd_vel geometry_msgs/msg/{msgtype} {1.0 / rate:.9g}'
+    return f'cmd_vel {TYPE_NAMES[bool(values.get("use_stamped", True))]} {1.0 / rate:.9g}'
 
 
 def _params(package: str, executable: str) -> dict[str, Any]:

@@ -19,8 +19,6 @@ pid_follower:
     brake_decel_mps2: 0.9     # speed capped to stop stop_distance_m before an echo in the path
     rate_filter_tau_s: 0.2
     contact_stop_m: 0.8       # any echo this near stops it: a baseline does not steer round
-    body_front_m: 1.2
-    body_half_width_m: 0.6
     path_margin_m: 0.1
     stop_wait_s: 2.0
     back_off_mps: 0.2

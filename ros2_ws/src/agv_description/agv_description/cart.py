@@ -80,13 +80,6 @@ class CartDescription:
     body_length_m: float
     body_width_m: float
 
-    def joint(self, name: str) -> Joint:
-        for j in self.joints:
-            if j.name == name:
-                return j
-        msg = f'the cart description has no joint {name!r}'
-        raise ConfigError(msg)
-
     @property
     def fixed_joints(self) -> tuple[Joint, ...]:
         """What /tf_static carries: every fixed joint."""

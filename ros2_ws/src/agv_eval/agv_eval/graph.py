@@ -23,10 +23,10 @@ __all__ = [
     'CAMERA_PERIOD_S',
     'NodeLaunch',
     'cli_overrides',
-    'controller_param',
+    'controller_params',
     'controller_period_s',
     'plan_graph',
-    'stamped_of',
+    'resolve_stamped',
 ]
 
 CAMERA_PERIOD_S = 1.0 / 30.0  # camera_sim rate [s]
@@ -49,22 +49,30 @@ class NodeLaunch:
         return params_file(self.package, self.executable)
 
 
-def controller_param(spec: ControllerSpec, name: str, default: Any) -> Any:
-    """A parameter of the controller as its params file sets it (``default`` if it does not)."""
+def controller_params(spec: ControllerSpec) -> dict[str, Any]:
+    """The controller's ``ros__parameters`` as its params file sets them ({} if unreadable)."""
     try:
         doc = yaml.safe_load(params_file(spec.package, spec.executable).read_text()) or {}
-        return doc[spec.node_name]['ros__parameters'].get(name, default)
-    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
-        return default
+        return dict(doc[spec.node_name]['ros__parameters'] or {})
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError, ValueError):
+        return {}
 
 
-def controller_period_s(spec: ControllerSpec) -> float:
+def controller_period_s(spec: ControllerSpec, params: dict[str, Any] | None = None) -> float:
     """The controller's cmd_vel period from its params file's ``rate_hz`` (20 Hz if absent)."""
     try:
-        rate = float(controller_param(spec, 'rate_hz', 20.0))
+        rate = float((controller_params(spec) if params is None else params).get('rate_hz', 20.0))
     except (TypeError, ValueError):
         rate = 20.0
     return 1.0 / rate if rate > 0.0 else 0.05
+
+
+def resolve_stamped(spec: ControllerSpec, override: bool | None = None) -> bool:
+    """The run's cmd_vel type: ``override`` (the run's own ``use_stamped``), else the controller's
+    params file, else TwistStamped; every node of the run gets the one answer."""
+    if override is not None:
+        return bool(override)
+    return bool(controller_params(spec).get('use_stamped', True))
 
 
 def plan_graph(
@@ -76,15 +84,12 @@ def plan_graph(
     sonar_port: int = 0,
     galil_port_file: str = '',
     real_time_factor: float = 0.0,
-    stamped: bool | None = None,
+    stamped: bool = True,
 ) -> list[NodeLaunch]:
     """The nodes of a closed-loop run, cart_sim first. Ports not known yet are 0 / filled later.
 
-    ``stamped`` is the cmd_vel type (None: what the controller's params file says, TwistStamped
-    if it says nothing); the controller, galil_servo and cart_sim's lockstep all get it, and the
-    caller gives it to the run logger (``use_stamped`` in the controller's overrides)."""
-    if stamped is None:
-        stamped = bool(controller_param(spec, 'use_stamped', True))
+    ``stamped`` is the cmd_vel type (``resolve_stamped``); the controller, galil_servo and
+    cart_sim's lockstep all get it, and the caller gives the same value to the run logger."""
     world = str(course.path)
     nz = course.noise
     st = {'use_sim_time': True}
@@ -185,8 +190,3 @@ def cli_overrides(overrides: dict[str, Any]) -> list[str]:
     for k, v in overrides.items():
         out += ['-p', f'{k}:={json.dumps(v)}']
     return out
-
-
-def stamped_of(plan: list[NodeLaunch]) -> bool:
-    """The cmd_vel type a plan chose (its galil_servo's ``use_stamped``)."""
-    return bool(next(n for n in plan if n.executable == 'galil_servo').overrides['use_stamped'])

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from agv_description.cart import default_description
 from agv_eval.course import Course
 from agv_eval.runlog import RunLog
 from agv_sim.world import Obstacle
@@ -35,8 +36,8 @@ __all__ = [
 Array = NDArray[np.float64]
 
 # The cart body, a rectangle centred on base_link (docs/architecture.md, "Cart geometry").
-BODY_HALF_LENGTH_M = 1.2
-BODY_HALF_WIDTH_M = 0.6
+BODY_HALF_LENGTH_M = default_description().body_length_m / 2.0  # the cart's URDF
+BODY_HALF_WIDTH_M = default_description().body_width_m / 2.0
 START_SPEED_MPS = 0.2  # the cart counts as started at this ground speed [m/s]
 # Ground truth at 50 Hz moves a few centimetres a sample: a foot further along the line than this
 # from the last one is on another branch of the line (where it passes near itself).

@@ -23,7 +23,7 @@ from typing import Any
 
 from agv_eval.course import Course
 from agv_eval.errors import RunError
-from agv_eval.graph import NodeLaunch, cli_overrides, plan_graph, stamped_of
+from agv_eval.graph import NodeLaunch, cli_overrides, plan_graph, resolve_stamped
 from agv_eval.metrics import compute_metrics
 from agv_eval.registry import controller, node_class
 from agv_eval.runlog import RunLog, load_runlog
@@ -124,7 +124,7 @@ def run_in_process(
 
     spec = controller(controller_name)
     node_class(spec)  # fails early, naming the controller, if its package is missing
-    stamped = (extra or {}).get(spec.node_name, {}).get('use_stamped')
+    stamped = resolve_stamped(spec, (extra or {}).get(spec.node_name, {}).get('use_stamped'))
     plan = plan_graph(course, spec, seed, lockstep=lockstep, stamped=stamped)
     ctx = Context()
     if domain_id is None:
@@ -160,7 +160,7 @@ def run_in_process(
                 Parameter('course', value=str(course.path)),
                 Parameter('duration_s', value=float(duration_s)),
                 Parameter('exit_when_done', value=False),
-                Parameter('use_stamped', value=stamped_of(plan)),
+                Parameter('use_stamped', value=stamped),
                 Parameter(
                     'meta_json',
                     value=json.dumps(_meta(course, controller_name, seed, 'in_process', lockstep)),
@@ -305,8 +305,15 @@ def run_processes(
     log_file = out_dir / 'runlog.json'
     log_file.unlink(missing_ok=True)
     sonar_port = _free_port()
+    stamped = resolve_stamped(spec)
     plan = plan_graph(
-        course, spec, seed, lockstep=lockstep, sonar_port=sonar_port, galil_port_file=str(port_file)
+        course,
+        spec,
+        seed,
+        lockstep=lockstep,
+        sonar_port=sonar_port,
+        galil_port_file=str(port_file),
+        stamped=stamped,
     )
     env = dict(os.environ)
     if launcher == 'python':
@@ -336,7 +343,7 @@ def run_processes(
                 'out_file': str(log_file),
                 'duration_s': float(duration_s),
                 'meta_json': json.dumps(meta),
-                'use_stamped': stamped_of(plan),
+                'use_stamped': stamped,
             },
         )
         if bag:

@@ -45,9 +45,9 @@ class FollowerNode(Node, Generic[Cfg]):
         **kwargs: Any,
     ) -> None:
         super().__init__(name, **kwargs)
-        self.cfg = declare_config(self, config_cls)
-        self.core = Follower(self.cfg, make_law(self.cfg))
-        accept_live_changes(self, lambda: self.cfg, self._reconfigure)
+        cfg = declare_config(self, config_cls)
+        self.core = Follower(cfg, make_law(cfg))
+        accept_live_changes(self, lambda: self.core.cfg, self.core.reconfigure)
         self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
         self._pub = self.create_publisher(cmd_vel_type(self.cfg.use_stamped), 'cmd_vel', 10)
@@ -68,9 +68,10 @@ class FollowerNode(Node, Generic[Cfg]):
         self.create_timer(1.0 / self.cfg.rate_hz, self._step)
         self._diag = DiagnosticsPublisher(self, self._collect, self.cfg.diagnostics_period_s)
 
-    def _reconfigure(self, cfg: Cfg) -> None:
-        self.core.reconfigure(cfg)
-        self.cfg = cfg
+    @property
+    def cfg(self) -> Cfg:
+        """The node's record: the core's, so a live change has one copy to reach."""
+        return self.core.cfg
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

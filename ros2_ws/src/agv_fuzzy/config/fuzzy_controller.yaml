@@ -19,8 +19,6 @@ fuzzy_controller:
     lost_timeout_s: 3.0
     stop_distance_m: 0.5
     contact_stop_m: 0.15      # the sonars' minimum range: it steers round what it passes
-    body_front_m: 1.2
-    body_half_width_m: 0.6
     path_margin_m: 0.1
     stop_wait_s: 2.0
     back_off_mps: 0.2

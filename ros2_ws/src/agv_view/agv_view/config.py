@@ -84,8 +84,12 @@ class ViewConfig:
     camera_cy_px: float = param(_CAM.cy_px, 'principal point row [px]', 0.0, 4096.0)
     window_width_px: int = param(160, 'tracker window width drawn on the image [px]', 1, 4096)
     window_height_px: int = param(40, 'tracker window height drawn on the image [px]', 1, 4096)
-    body_half_length_m: float = param(BODY_HALF_LENGTH_M, 'cart body half length [m]', 0.1, 10)
-    body_half_width_m: float = param(BODY_HALF_WIDTH_M, 'cart body half width [m]', 0.1, 10)
+    body_half_length_m: float = param(
+        BODY_HALF_LENGTH_M, 'cart body half length [m]', 0.1, 10, urdf=True
+    )
+    body_half_width_m: float = param(
+        BODY_HALF_WIDTH_M, 'cart body half width [m]', 0.1, 10, urdf=True
+    )
     wheel_radius_m: float = param(
         default_description().wheel_radius_m,
         'wheel radius, for wheel speeds in m/s [m]',

@@ -212,6 +212,8 @@ class FoxgloveViewNode(Node):
 
     def _log(self, topic: str, msg: Any, stamp_ns: int) -> None:
         ch = self.ch[topic]
+        if not ch.has_sinks():
+            return  # nobody listens: nothing to filter or encode
         if isinstance(msg, dict):
             ch.log(plots.finite(msg), log_time=max(0, stamp_ns))
         else:
@@ -325,7 +327,7 @@ class FoxgloveViewNode(Node):
                 msg.width,
                 msg.height,
                 msg.step,
-                bytes(msg.data),
+                msg.data,  # the message's buffer; to_array copies it once
                 msg.header.frame_id or CAMERA_FRAME,
                 stamp,
                 self.cfg.image_format,

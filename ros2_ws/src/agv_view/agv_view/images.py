@@ -47,7 +47,7 @@ def to_array(encoding: str, width: int, height: int, step: int, data: bytes) -> 
     if step < width * channels or len(data) < step * height:
         msg = f'{encoding} image {width}x{height}: step {step} and {len(data)} bytes do not fit'
         raise ViewError(msg)
-    rows = np.frombuffer(bytes(data), dtype=np.uint8, count=step * height).reshape(height, step)
+    rows = np.frombuffer(data, dtype=np.uint8, count=step * height).reshape(height, step)
     img = rows[:, : width * channels]
     return img.reshape(height, width) if channels == 1 else img.reshape(height, width, channels)
 

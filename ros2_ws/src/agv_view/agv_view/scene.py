@@ -174,7 +174,7 @@ def course_scene(geo: CourseGeometry, stamp_ns: int) -> SceneUpdate:
     ``course/obstacles``."""
     ts = timestamp(stamp_ns)
     seg = np.flatnonzero(geo.painted)
-    pts = [_pt(geo.line[i]) for i in seg for i in (i, i + 1)]
+    pts = [_pt(geo.line[j]) for i in seg for j in (i, i + 1)]
     line = LinePrimitive(
         type=LinePrimitiveLineType.LineList,
         thickness=max(geo.line_width_m, 0.02),

@@ -22,6 +22,4 @@ foxglove_view:
     camera_cy_px: 239.5
     window_width_px: 160       # line_tracker window_width_px / window_height_px
     window_height_px: 40
-    body_half_length_m: 1.2
-    body_half_width_m: 0.6
     supervisor_status: supervisor

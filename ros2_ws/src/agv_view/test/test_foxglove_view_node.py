@@ -28,12 +28,15 @@ from websockets.sync.client import ClientConnection, connect
 from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_common.testing import Graph, ros_graph
+from agv_description.cart import default_description
 from agv_eval.course import find_course, load_course
 from agv_sonar.layout import NAMES
 from agv_view.config import ViewConfig
 from agv_view.foxglove_view_node import FoxgloveViewNode
 from agv_view.layout import CHANNELS
 from agv_view.plots import CLASSES
+
+R = default_description().wheel_radius_m  # the wheel speeds are joint_states x radius
 
 SUBPROTOCOL = (
     'foxglove.sdk.v1'  # foxglove-sdk's server; the older servers spoke foxglove.websocket.v1
@@ -262,7 +265,7 @@ def _check_messages(got: dict[str, Any]) -> None:
     assert errors['cross_track_m'] == pytest.approx(OFFSET_M, abs=0.02)
     assert abs(errors['heading_error_deg']) < 2.0
     wheels = got['/plot/wheels']
-    assert (wheels['left_mps'], wheels['right_mps']) == pytest.approx((4.0 * 0.23, 5.0 * 0.23))
+    assert (wheels['left_mps'], wheels['right_mps']) == pytest.approx((4.0 * R, 5.0 * R))
     sup = got['/plot/supervisor']
     assert sup['situation'] == 'sharp_curve'
     assert sup['class_index'] == CLASSES.index('sharp_curve')
