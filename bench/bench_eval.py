@@ -117,8 +117,11 @@ def _node_costs() -> Iterator[Figure]:
 
 
 def run() -> Iterator[Figure]:
+    from agv_eval.agreement import disagreements
+
+    in_process = {}
     for name in ('curved', 'extreme'):
-        r = run_in_process(load_course(find_course(name)), 'fuzzy', 0)
+        r = in_process[name] = run_in_process(load_course(find_course(name)), 'fuzzy', 0)
         yield Figure(f'eval.in_process.{name}.real_time_factor', r.real_time_factor, 'x')
         yield Figure(f'eval.in_process.{name}.wall', r.wall_s, 's')
         yield Figure(f'eval.in_process.{name}.sim', r.log.meta['sim_s'], 's')
@@ -132,6 +135,13 @@ def run() -> Iterator[Figure]:
         rtf = r.log.meta.get('run_real_time_factor', math.nan)
         yield Figure(f'eval.processes_{launcher}.curved.run_real_time_factor', rtf, 'x')
         yield Figure(f'eval.processes_{launcher}.curved.wall', r.wall_s, 's')
+        # The same run in process and in processes: metrics beyond agv_eval.agreement's
+        # tolerance (0 is the target), and how far the RMS cross-track differs.
+        ref = in_process['curved'].metrics
+        out = disagreements(ref, r.metrics)
+        yield Figure('eval.processes_vs_in_process.curved.disagreements', len(out), 'metrics')
+        rms = abs(r.metrics['rms_cross_track_m'] - ref['rms_cross_track_m'])
+        yield Figure('eval.processes_vs_in_process.curved.rms_cross_track_diff', rms * 1e3, 'mm')
         for node, mb in sorted(r.peak_rss_mb.items()):
             yield Figure(f'eval.processes.peak_rss.{node}', mb, 'MB')
         yield Figure('eval.processes.peak_rss.graph', sum(r.peak_rss_mb.values()), 'MB')

@@ -229,20 +229,14 @@ class _Lockstep:
         )
 
     def send(self, topic: str, msg: Any) -> None:
-        ctl, core = self.ctl, self.ctl.core
+        ctl = self.ctl
+        before = ctl.received
         self.pubs[topic].publish(msg)
         if topic == '/clock':
             t_ns = msg.clock.sec * 10**9 + msg.clock.nanosec
             ok = self.g.spin_until(lambda: ctl.get_clock().now().nanoseconds == t_ns, 5.0)
-        elif topic == 'line/pose':
-            s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ok = self.g.spin_until(
-                lambda: (line := core.perception._line) is not None and line.stamp_s == s, 5.0
-            )
-        else:
-            name, s = topic.split('/')[1], msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            ranges = core.perception._ranges
-            ok = self.g.spin_until(lambda: ranges.get(name, (0, -1))[1] == s, 5.0)
+        else:  # held for the controller's next step (inputs of an instant wait for the next)
+            ok = self.g.spin_until(lambda: ctl.received > before, 5.0)
         assert ok, topic
 
     def wait_cmds(self, n: int) -> None:

@@ -13,7 +13,14 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 
-__all__ = ['TYPE_NAMES', 'cmd_vel_message', 'cmd_vel_type', 'subscribe_cmd_vel', 'twist_of']
+__all__ = [
+    'TYPE_NAMES',
+    'cmd_vel_message',
+    'cmd_vel_type',
+    'stamp_of',
+    'subscribe_cmd_vel',
+    'twist_of',
+]
 
 TYPE_NAMES = {True: 'geometry_msgs/msg/TwistStamped', False: 'geometry_msgs/msg/Twist'}
 
@@ -43,10 +50,22 @@ def cmd_vel_message(
     return out
 
 
+def stamp_of(msg: Twist | TwistStamped) -> float | None:
+    """A TwistStamped's stamp in seconds; None for a Twist or an unset (zero) stamp."""
+    if isinstance(msg, Twist):
+        return None
+    s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return s if s > 0.0 else None
+
+
 def subscribe_cmd_vel(
-    node: Any, stamped: bool, callback: Callable[[Twist], None], qos: Any = 10
+    node: Any,
+    stamped: bool,
+    callback: Callable[[Twist, float | None], None],
+    qos: Any = 10,
 ) -> Any:
-    """A ``cmd_vel`` subscription of the graph's type whose callback gets the Twist either way."""
+    """A ``cmd_vel`` subscription of the graph's type whose callback gets the Twist either way,
+    with ``stamp_of`` the message."""
     return node.create_subscription(
-        cmd_vel_type(stamped), 'cmd_vel', lambda m: callback(twist_of(m)), qos
+        cmd_vel_type(stamped), 'cmd_vel', lambda m: callback(twist_of(m), stamp_of(m)), qos
     )

@@ -98,6 +98,9 @@ def plan_graph(
             f'odom nav_msgs/msg/Odometry {ODOM_PERIOD_S}',
             f'cmd_vel {TYPE_NAMES[stamped]} {controller_period_s(spec):.9g}',
             f'camera/image_raw sensor_msgs/msg/Image {CAMERA_PERIOD_S:.9g}',
+            # The tracker answers every frame here (empty when the line is lost): without it the
+            # controller's step would race the tracker's line of the same instant.
+            f'line/points geometry_msgs/msg/PolygonStamped {CAMERA_PERIOD_S:.9g}',
         ]
         if lockstep
         else []
@@ -113,8 +116,20 @@ def plan_graph(
                 'lockstep_topics': lock,
                 # Not participants (they answer events, not instants), but the run starts with
                 # them: in a graph of processes the sonar driver may otherwise come up late.
-                'lockstep_start_topics': (
-                    ['line/pose', *(f'sonar/{n}' for n in SONAR_NAMES)] if lockstep else []
+                'lockstep_start_topics': ([f'sonar/{n}' for n in SONAR_NAMES] if lockstep else []),
+                # What the participants read: a first frame sent before the tracker's
+                # subscription matched would be lost, and the gate would wait it out.
+                'lockstep_start_inputs': (
+                    [
+                        'sim/ground_truth camera_sim',
+                        'sim/ground_truth sonar_sim',
+                        'camera/image_raw line_tracker',
+                        'odom line_tracker',
+                        f'line/points {spec.node_name}',
+                        'cmd_vel galil_servo',
+                    ]
+                    if lockstep
+                    else []
                 ),
                 'port_file': galil_port_file,
             },

@@ -112,7 +112,7 @@ class RunLoggerNode(Node):
         if done.size:
             self.completed_at = float(rows[done[0], 0])
 
-    def _on_cmd(self, m: Twist) -> None:
+    def _on_cmd(self, m: Twist, _stamp_s: float | None) -> None:
         if not self.done:
             self.rec.add('cmd', self._now(), m.linear.x, m.angular.z)
 

@@ -361,10 +361,15 @@ def run_processes(
             if storage:
                 over['storage'] = storage
             start(recorder, over)
-        # cart_sim's first step waits for the other processes' publishers (which exist once
-        # their nodes have loaded, compiled kernels included); after that a participant silent
-        # this long is left out.
-        start(plan[0], {**plan[0].overrides, 'lockstep_timeout_s': 5.0})
+        # cart_sim's first step waits for the other processes' publishers and subscriptions
+        # (which exist once their nodes have loaded, compiled kernels included), and then a
+        # little more: seeing a subscription in the graph is not yet its publisher's match, and
+        # a first frame sent before it would be lost. After that a participant silent this long
+        # is left out.
+        start(
+            plan[0],
+            {**plan[0].overrides, 'lockstep_timeout_s': 5.0, 'lockstep_start_settle_s': 0.5},
+        )
         deadline = time.monotonic() + 60.0
         while not (port_file.is_file() and port_file.read_text().strip()):
             if time.monotonic() > deadline or procs['cart_sim'].poll() is not None:

@@ -39,9 +39,13 @@ def test_the_plan_maps_course_noise_and_seed_onto_the_simulators():
     assert plan['fuzzy_controller'].overrides['top_speed_mps'] == course.speed_limit_mps
     assert all(plan[n].overrides['world'] == str(course.path) for n in ('cart_sim', 'camera_sim'))
     lock = plan['cart_sim'].overrides['lockstep_topics']
-    assert [e.split()[0] for e in lock] == ['odom', 'cmd_vel', 'camera/image_raw']
+    assert [e.split()[0] for e in lock] == ['odom', 'cmd_vel', 'camera/image_raw', 'line/points']
+    # Every reader the first step waits for is a node of the plan.
+    readers = [e.split() for e in plan['cart_sim'].overrides['lockstep_start_inputs']]
+    assert {node for _, node in readers} <= set(plan) and len(readers) == 6
     free = plan_graph(course, controller('fuzzy'), seed=0, lockstep=False)
     assert free[0].overrides['lockstep_topics'] == []
+    assert free[0].overrides['lockstep_start_inputs'] == []
 
 
 def test_every_params_file_of_the_plan_has_the_node_section():

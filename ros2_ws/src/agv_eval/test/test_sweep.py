@@ -202,11 +202,11 @@ def test_a_run_that_hangs_is_cancelled_twice_and_reported_without_holding_the_sw
         tmp_path,
         # The short run beside it takes 7-12 s of wall time on this 2-core machine when both
         # share it (a fresh worker, then 7 s of sim time); the long one needs minutes.
-        run_timeout_s=30.0,
+        run_timeout_s=20.0,
         progress=False,
     )
     assert time.monotonic() - t0 < 150.0
-    assert rows[0]['error'] == 'no result within 30 s of wall time'
+    assert rows[0]['error'] == 'no result within 20 s of wall time'
     assert rows[1]['metrics']['success']
     err = capsys.readouterr().err
     assert 'again' in err and 'FAILED' in err

@@ -7,11 +7,19 @@ The line comes as ``line_input`` says: ``chord`` (default) takes ``line/points``
 the line through the nearest and farthest window points, as the paper's ISCAN measured it (on a
 curve or before a corner that line leans into the turn), with the curvature of the circle through
 three of them; ``pose`` takes ``line/pose``, the tracker's fitted line at base_link.
+
+Inputs reach the core at the next control step, in stamp order, and only those stamped before
+that step's instant: a line or range stamped at the step's own instant waits for the next one. On
+hardware every input is stamped before the step that reads it, so nothing changes; in a lockstep
+simulation an input of the step's own instant may or may not have arrived when the timer fires,
+and the command must not depend on which (runs in process and across processes agree).
 """
 
 from __future__ import annotations
 
 import functools
+import heapq
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -30,6 +38,8 @@ from agv_follower.follower import Cfg, Command, Follower, SteeringLaw
 from agv_follower.perception import LineSample, chord_sample
 
 __all__ = ['FollowerNode']
+
+INBOX_LIMIT = 256  # inputs held for the next step; more (a stalled clock) drops the oldest
 
 
 class FollowerNode(Node, Generic[Cfg]):
@@ -50,6 +60,11 @@ class FollowerNode(Node, Generic[Cfg]):
         accept_live_changes(self, lambda: self.core.cfg, self.core.reconfigure)
         self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
+        # (stamp s, arrival number, hand-over to the core): inputs held for the next step
+        self._inbox: list[tuple[float, int, Callable[[], object]]] = []
+        self._arrivals = itertools.count()
+        self.received = 0  # inputs taken off the wire (held or handed over)
+        self.inbox_dropped = 0
         self._pub = self.create_publisher(cmd_vel_type(self.cfg.use_stamped), 'cmd_vel', 10)
         if self.cfg.line_input == 'chord':
             self.create_subscription(PolygonStamped, 'line/points', self._on_points, 10)
@@ -80,23 +95,43 @@ class FollowerNode(Node, Generic[Cfg]):
         s = header.stamp.sec + header.stamp.nanosec * 1e-9
         return s if s > 0.0 else self._now_s()
 
+    def _hold(self, stamp_s: float, deliver: Callable[[], object]) -> None:
+        self.received += 1
+        if len(self._inbox) >= INBOX_LIMIT:
+            heapq.heappop(self._inbox)
+            self.inbox_dropped += 1
+        # A NaN or inf stamp sorts nowhere: it goes to the core at once, which counts, drops it.
+        if not math.isfinite(stamp_s):
+            deliver()
+            return
+        heapq.heappush(self._inbox, (stamp_s, next(self._arrivals), deliver))
+
+    def _deliver_before(self, now_s: float) -> None:
+        inbox = self._inbox
+        while inbox and inbox[0][0] < now_s:
+            heapq.heappop(inbox)[2]()
+
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         yaw = yaw_of(msg.pose.orientation)
-        self.core.on_line(LineSample(p.x, p.y, yaw, math.nan, self._stamp_s(msg.header)))
+        sample = LineSample(p.x, p.y, yaw, math.nan, self._stamp_s(msg.header))
+        self._hold(sample.stamp_s, functools.partial(self.core.on_line, sample))
 
     def _on_points(self, msg: PolygonStamped) -> None:
         pts = [(q.x, q.y) for q in msg.polygon.points]
         sample = chord_sample(pts, self._stamp_s(msg.header))
         if sample is not None:  # a NaN reaches the core, which counts and drops it
-            self.core.on_line(sample)
+            self._hold(sample.stamp_s, functools.partial(self.core.on_line, sample))
 
     def _on_range(self, name: str, msg: Range) -> None:
-        self.core.on_range(name, msg.range, self._stamp_s(msg.header))
+        stamp = self._stamp_s(msg.header)
+        self._hold(stamp, functools.partial(self.core.on_range, name, msg.range, stamp))
 
     def _step(self) -> None:
         t0 = time.perf_counter()
-        cmd = self.core.step(self._now_s())
+        now = self._now_s()
+        self._deliver_before(now)
+        cmd = self.core.step(now)
         self.step_times_s.append(time.perf_counter() - t0)
         del self.step_times_s[:-200]
         self.last = cmd
@@ -122,6 +157,7 @@ class FollowerNode(Node, Generic[Cfg]):
             'situation': sit,
             'sonar_blind': core.blind,
             'transitions': core.transitions,
+            'inputs_dropped': self.inbox_dropped,
             'membership_obstacle': round(m.obstacle, 3),
             'membership_curve': round(m.curve, 3),
             **c,

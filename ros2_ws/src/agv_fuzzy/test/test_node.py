@@ -10,6 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
 from agv_common.testing import ros_graph
@@ -141,3 +142,52 @@ def test_node_publishes_twist_stamped_or_twist_and_counts_nan_in_diagnostics(
             return False
 
         assert g.spin_until(reported)
+
+
+def test_an_input_stamped_at_the_steps_own_instant_waits_for_the_next_step() -> None:
+    """On sim time an instant holds many events: a line of the step's own instant may arrive
+    before or after the timer fires, so it reaches the core at the next step either way."""
+    with ros_graph() as g:
+        ctl = g.add(
+            FuzzyControllerNode(
+                context=g.context,
+                parameter_overrides=[*_params(), Parameter('use_sim_time', value=True)],
+            )
+        )
+        node = g.node('stepper')
+        clock = node.create_publisher(Clock, '/clock', 10)
+        pose_pub = node.create_publisher(PoseStamped, 'line/pose', 10)
+        assert g.spin_until(lambda: pose_pub.get_subscription_count() > 0, 10.0)
+
+        def at(t_s: float) -> None:
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = int(t_s), round((t_s % 1) * 1e9)
+            clock.publish(c)
+            assert g.spin_until(lambda: ctl.get_clock().now().nanoseconds == round(t_s * 1e9))
+
+        def line(t_s: float, y: float) -> None:
+            msg = PoseStamped()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(t_s), round((t_s % 1) * 1e9)
+            msg.pose.position.y, msg.pose.orientation.w = y, 1.0
+            before = ctl.received
+            pose_pub.publish(msg)
+            assert g.spin_until(lambda: ctl.received > before)
+
+        steps = ctl.core.steps
+        at(1.0)
+        assert g.spin_until(lambda: ctl.core.steps > steps)  # the first step: nothing yet
+        line(1.0, 0.2)  # stamped at that step's own instant, arriving after it
+        line(0.99, 0.1)  # older, arriving later: stamp order, not arrival order
+        assert ctl.core.perception._line is None
+        steps = ctl.core.steps
+        at(1.05)
+        assert g.spin_until(lambda: ctl.core.steps > steps)
+        held = ctl.core.perception._line
+        assert held is not None and (held.stamp_s, held.y_m) == (1.0, 0.2)
+        line(1.05, 0.3)
+        line(1.2, 0.4)  # ahead of the clock: held until a step after it
+        steps = ctl.core.steps
+        at(1.1)
+        assert g.spin_until(lambda: ctl.core.steps > steps)
+        assert ctl.core.perception._line.y_m == 0.3
+        assert ctl.inbox_dropped == 0

@@ -2,6 +2,13 @@
 
 Wiring only: parameters into ``ServoConfig``, ``cmd_vel`` into ``GalilServo.command``, a timer at
 ``feedback_rate_hz`` into ``GalilServo.tick``, feedback out as ``odom`` and ``joint_states``.
+
+A command goes to the controller when it arrives, unless it is stamped at the node's own instant
+(or less than a tick after it): then it waits for the next tick, which sends it before that tick's
+queries. On hardware a command is always stamped before it arrives; in a lockstep simulation one of
+the tick's own instant may arrive before or after the tick, and when the wheels get it must not
+depend on which. A plain Twist has no stamp to judge by: it goes out at once (so runs across
+processes agree less closely with it).
 """
 
 from __future__ import annotations
@@ -46,21 +53,36 @@ class GalilServoNode(Node):
         # Connect and ask for the first feedback before the outputs exist: a lockstep simulator
         # starts once the odom publisher is seen and then waits for the odometry of its first step.
         self.servo.tick(self._now())
+        self._held: tuple[float, float, float] | None = None  # (v, w, stamp s) for the next tick
         subscribe_cmd_vel(self, self.cfg.use_stamped, self._on_cmd)
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.tf_pub = self.create_publisher(TFMessage, '/tf', 100) if self.cfg.publish_tf else None
-        self.timer = self.create_timer(1.0 / self.cfg.servo.feedback_rate_hz, self._tick)
+        self._period_s = 1.0 / self.cfg.servo.feedback_rate_hz
+        self.timer = self.create_timer(self._period_s, self._tick)
         self.diag = DiagnosticsPublisher(self, self._diagnostics, hardware_id=self.cfg.servo.url)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_cmd(self, msg: Twist) -> None:
-        self.servo.command(msg.linear.x, msg.angular.z, self._now())
+    def _on_cmd(self, msg: Twist, stamp_s: float | None) -> None:
+        now = self._now()
+        # Held until the next tick; a stamp further ahead is a skewed clock: sent at once.
+        if stamp_s is not None and now <= stamp_s < now + self._period_s:
+            if self._held is None or stamp_s >= self._held[2]:
+                self._held = (msg.linear.x, msg.angular.z, stamp_s)
+            return
+        if stamp_s is not None and self._held is not None and stamp_s >= self._held[2]:
+            self._held = None  # superseded
+        self.servo.command(msg.linear.x, msg.angular.z, now)
 
     def _tick(self) -> None:
-        fb = self.servo.tick(self._now())
+        now = self._now()
+        held = self._held
+        if held is not None and held[2] < now:
+            self._held = None
+            self.servo.command(held[0], held[1], now)
+        fb = self.servo.tick(now)
         if fb is not None:
             self._publish(fb)
 

@@ -1,7 +1,9 @@
 """``camera_sim``: renders camera/image_raw from sim/ground_truth at ``rate_hz`` of sim time.
 
-The ground-truth pose (base_link in odom) is extrapolated with its twist to each frame's stamp,
-so a frame shows the world at the instant it is stamped. Parameters are the fields of
+The ground-truth pose (base_link in odom) is extrapolated with its twist to each frame's stamp, so
+a frame shows the world at the instant it is stamped. The pose used is the newest one stamped
+before that instant: under lockstep the ground truth of the frame's own instant may or may not have
+arrived when the timer fires, and a frame must not depend on which. Parameters are the fields of
 ``agv_sim.camera.CameraConfig``; ``world`` empty means the package's straight.world.yaml.
 """
 
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +64,7 @@ class CameraSimNode(Node):
         self.cfg = declare_config(self, CameraConfig)
         world_path = self.cfg.world or str(_default_world())
         self.renderer = CameraRenderer(self.cfg, load_world(world_path))
-        self.truth: Odometry | None = None
+        self.truths: deque[tuple[int, Odometry]] = deque(maxlen=8)  # (stamp ns, message)
         self.counts: Counter[str] = Counter()
         self.pub = self.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
         self.sub = self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
@@ -78,21 +80,25 @@ class CameraSimNode(Node):
         if not _finite(msg):
             self.counts['truth_nan'] += 1
             return
-        self.truth = msg
+        self.truths.append((Time.from_msg(msg.header.stamp).nanoseconds, msg))
+
+    def _truth_before(self, now_ns: int) -> Odometry | None:
+        return next((m for t, m in reversed(self.truths) if t < now_ns), None)
 
     def _on_timer(self) -> None:
-        if self.truth is None:
+        now = self.get_clock().now()
+        truth = self._truth_before(now.nanoseconds)
+        if truth is None:
             self.counts['no_truth'] += 1
             return
-        now = self.get_clock().now()
         if now.nanoseconds == self._last_frame_ns:
             # A sim-time timer catching up after a /clock jump fires again at the same instant;
             # a camera exposes one frame per instant (a burst would overflow sensor queues).
             self.counts['same_instant'] += 1
             return
         self._last_frame_ns = now.nanoseconds
-        dt = (now - Time.from_msg(self.truth.header.stamp, clock_type=now.clock_type)).nanoseconds
-        pose = extrapolate(self.truth, dt * 1e-9)
+        dt = (now - Time.from_msg(truth.header.stamp, clock_type=now.clock_type)).nanoseconds
+        pose = extrapolate(truth, dt * 1e-9)
         img = self.renderer.render(pose, now.nanoseconds * 1e-9)
         msg = Image()
         msg.header.stamp = now.to_msg()
@@ -106,7 +112,7 @@ class CameraSimNode(Node):
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:
         values = dict(self.counts)
-        if self.truth is None:
+        if not self.truths:
             return [('camera', DiagnosticsPublisher.STALE, 'waiting for sim/ground_truth', values)]
         return [('camera', DiagnosticsPublisher.OK, 'rendering', values)]
 

@@ -6,10 +6,12 @@ The node is the clock of the simulated graph: it advances the physics in chunks 
 real time. It keeps its own timers on the wall clock (it must not use sim time: it makes it).
 
 In lockstep the first step waits until every participant topic, and every topic of
-``lockstep_start_topics`` (the graph's other outputs), has a publisher (at most
-``lockstep_start_timeout_s``), so a graph of separate processes starts as soon as it is
-connected; and while the gate is shut ``/clock`` is announced again every 0.1 s of wall time, so a
-node whose subscription matched late still learns the time it has to answer.
+``lockstep_start_topics`` (the graph's other outputs), has a publisher, and every
+``lockstep_start_inputs`` entry ('TOPIC NODE': what the participants read) is subscribed by that
+node (at most ``lockstep_start_timeout_s``), so a graph of separate processes starts as soon as it
+is connected and no first message is lost to a subscription not matched yet; and while the gate is
+shut ``/clock`` is announced again every 0.1 s of wall time, so a node whose subscription matched
+late still learns the time it has to answer.
 """
 
 from __future__ import annotations
@@ -60,6 +62,16 @@ class CartSimConfig:
     lockstep_start_topics: list[str] = param(
         [], 'More topics that must have a publisher before the first lockstep step'
     )
+    lockstep_start_inputs: list[str] = param(
+        [], "'TOPIC NODE' each: that node subscribes that topic before the first lockstep step"
+    )
+    lockstep_start_settle_s: float = param(
+        0.0,
+        'Wall time the graph must stay connected before the first step: another process may '
+        'match a subscription a moment after this node sees it [s]',
+        0.0,
+        10.0,
+    )
     lockstep_start_timeout_s: float = param(
         60.0, 'Wall time the first lockstep step waits for those publishers [s]', 0.0, 3600.0
     )
@@ -94,6 +106,7 @@ class CartSimNode(Node):
         )
         self._started = not self.gate.topics
         self._announced = -math.inf  # wall time of the last /clock
+        self._connected_since: float | None = None  # wall time the start conditions held from
         # Best effort matches any publisher; only the arrival matters, so the message stays
         # serialized (an image is not converted to Python just to be dropped).
         self._gate_subs = [
@@ -134,6 +147,12 @@ class CartSimNode(Node):
             if now - self._announced >= _REANNOUNCE_S:
                 self._publish_clock(now)
             return
+        if self.gate.timed_out:
+            self.get_logger().warning(
+                f'lockstep: no answer on {self.gate.timed_out} at {self.sim.time_s:.3f} s within '
+                f'{self.gate.timeout_s:g} s; stepping on without them until they are heard again',
+                throttle_duration_sec=5.0,
+            )
         sim = self.sim
         for _ in range(self._chunk):
             sim.step()
@@ -144,16 +163,29 @@ class CartSimNode(Node):
     def _start(self, now: float) -> bool:
         """Whether lockstep may begin: every participant's publisher is matched with this node's
         subscription (seen in the graph is not enough: a first answer sent before the match is
-        lost, and the gate would wait it out) and every start topic has a publisher, or the wait
-        has lasted ``lockstep_start_timeout_s``."""
+        lost, and the gate would wait it out), every start topic has a publisher and every start
+        input its subscriber, for ``lockstep_start_settle_s``; or the wait has lasted
+        ``lockstep_start_timeout_s``."""
         missing = [
             t.topic
             for t, sub in zip(self.gate.topics, self._gate_subs, strict=True)
             if sub.get_publisher_count() == 0
         ]
         missing += [t for t in self.cfg.lockstep_start_topics if self.count_publishers(t) == 0]
-        if missing and now - self._wall0 < self.cfg.lockstep_start_timeout_s:
-            return False
+        for entry in self.cfg.lockstep_start_inputs:
+            topic, _, node = entry.partition(' ')
+            readers = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
+            if node.strip() not in readers:
+                missing.append(entry)
+        if missing:
+            self._connected_since = None
+            if now - self._wall0 < self.cfg.lockstep_start_timeout_s:
+                return False
+        else:
+            if self._connected_since is None:
+                self._connected_since = now
+            if now - self._connected_since < self.cfg.lockstep_start_settle_s:
+                return False
         if missing:
             self.get_logger().warning(f'lockstep starts without publishers of {missing}')
         # Nothing has happened before the first step: every participant has answered t = 0.

@@ -54,6 +54,7 @@ class LockstepGate:
         self.timeouts = {t.topic: 0 for t in topics}
         self.waits = 0
         self.absent: set[str] = set()
+        self.timed_out: list[str] = []  # the topics the last ready() gave up on
 
     def heard(self, topic: str, sim_s: float) -> None:
         self._heard[topic] = sim_s
@@ -64,6 +65,7 @@ class LockstepGate:
 
     def ready(self, sim_s: float, wall_s: float) -> bool:
         """Whether the sim may advance from ``sim_s``; ``wall_s`` only bounds the wait."""
+        self.timed_out = []
         late = [
             t
             for t in self.topics
@@ -80,5 +82,6 @@ class LockstepGate:
         for t in late:
             self.timeouts[t.topic] += 1
             self.absent.add(t.topic)
+            self.timed_out.append(t.topic)
         self._waiting_since = None
         return True

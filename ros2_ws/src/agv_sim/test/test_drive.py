@@ -7,6 +7,7 @@ import math
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from drive_rig import SIM_TIME, Rig
+from geometry_msgs.msg import Twist
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from tf2_msgs.msg import TFMessage
@@ -155,3 +156,40 @@ def test_drive_monitor_scripts_twists_and_writes_the_path(tmp_path) -> None:
         assert (tmp_path / 'path.png').stat().st_size > 1000
         assert summary['final_pose']['x'] > 0.3  # one second at 0.8 m/s, less the ramp
         assert rig.truth is not None
+
+
+def test_a_command_of_the_drivers_own_instant_goes_out_at_its_next_tick(monkeypatch) -> None:
+    """On sim time a TwistStamped stamped at galil_servo's own instant may arrive before or after
+    its tick; it goes out at the next tick either way, ahead of that tick's TP/TV queries (so
+    the simulator's step, which waits for the odometry they bring, has it). An older stamp, as
+    on hardware, goes out on arrival."""
+    with ros_graph() as g:
+        sim = g.add(CartSimNode(context=g.context))
+        url = Parameter('servo.url', value=f'socket://127.0.0.1:{sim.port}')
+        servo = g.add(GalilServoNode(context=g.context, parameter_overrides=[url, *SIM_TIME]))
+        assert g.spin_until(lambda: servo.servo.client is not None)
+        client = servo.servo.client
+        assert g.spin_until(lambda: client.outstanding < 28)  # room for this tick's queries
+        t0 = servo._now()  # the sim's time: the replies outstanding are not overdue
+        now = {'t': t0}
+        monkeypatch.setattr(servo, '_now', lambda: now['t'])
+        tw = Twist()
+        tw.linear.x = 0.5
+
+        def queued() -> list[str]:
+            return [p.command for p in client._pending]
+
+        sent = client.sent
+        servo._on_cmd(tw, t0)  # stamped at the driver's instant: held
+        assert client.sent == sent and servo._held == (0.5, 0.0, t0)
+        servo._on_cmd(tw, t0 + 0.5 / servo.cfg.servo.feedback_rate_hz)  # a newer one of it
+        assert client.sent == sent
+        now['t'] = t0 + 1.0 / servo.cfg.servo.feedback_rate_hz
+        servo._tick()
+        cmds = queued()
+        jog = max(i for i, c in enumerate(cmds) if c.startswith('JG'))
+        assert jog < max(i for i, c in enumerate(cmds) if c == 'TP AB')  # this tick's query
+        assert servo._held is None
+        sent = client.sent
+        servo._on_cmd(tw, t0)  # stamped before the driver's instant: at once
+        assert client.sent > sent and queued()[-1].startswith('JG')

@@ -36,7 +36,9 @@ def test_a_silent_participant_is_stepped_past_after_the_timeout_and_counted() ->
     assert not gate.ready(0.1, 10.4)
     assert gate.ready(0.1, 10.6)
     assert gate.timeouts == {'odom': 1, 'cmd_vel': 1}
+    assert gate.timed_out == ['odom', 'cmd_vel']  # what cart_sim warns about, once
     assert gate.waits == 1
+    assert gate.ready(0.2, 10.6) and gate.timed_out == []
 
 
 def test_an_absent_participant_is_not_waited_for_until_it_speaks_again() -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 
+from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Empty
@@ -42,3 +43,31 @@ def test_lockstep_waits_for_the_graph_then_repeats_clock_until_answered() -> Non
         waiting_at = sim.sim.time_s
         answer.publish(Empty())
         assert g.spin_until(lambda: sim.sim.time_s > waiting_at, 5.0)
+
+
+def test_lockstep_waits_for_each_participants_reader_then_the_settle_time() -> None:
+    """A first frame sent before its reader's subscription matched is lost: the first step also
+    waits until every 'TOPIC NODE' of lockstep_start_inputs is subscribed by that node, and then
+    ``lockstep_start_settle_s`` more."""
+    with ros_graph() as g:
+        sim = g.add(
+            CartSimNode(
+                context=g.context,
+                parameter_overrides=[
+                    Parameter('lockstep_topics', value=['odom nav_msgs/msg/Odometry 0.02']),
+                    Parameter('lockstep_start_inputs', value=['sim/ground_truth reader']),
+                    Parameter('lockstep_start_settle_s', value=0.3),
+                ],
+            )
+        )
+        probe = g.node('probe')
+        probe.create_publisher(Odometry, 'odom', 10)  # the participant is there
+        probe.create_subscription(Odometry, 'sim/ground_truth', lambda _: None, 10)  # not it
+        t_end = time.monotonic() + 0.5
+        g.spin_until(lambda: time.monotonic() > t_end, 5.0)
+        assert not sim._started  # 'probe' reads the topic, 'reader' does not yet
+        reader = g.node('reader')
+        reader.create_subscription(Odometry, 'sim/ground_truth', lambda _: None, 10)
+        seen = time.monotonic()
+        assert g.spin_until(lambda: sim._started, 10.0)
+        assert time.monotonic() - seen >= 0.3  # then the settle time

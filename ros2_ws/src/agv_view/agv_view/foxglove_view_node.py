@@ -364,7 +364,7 @@ class FoxgloveViewNode(Node):
                 if rec is not None:
                     self._log('/plot/supervisor', rec, stamp)
 
-    def _on_cmd(self, msg: Twist) -> None:
+    def _on_cmd(self, msg: Twist, _stamp_s: float | None) -> None:
         now = self._now_ns()
         self._log('/plot/cmd_vel', plots.cmd_record(now * 1e-9, msg.linear.x, msg.angular.z), now)
 

@@ -6,8 +6,10 @@ calibration file is read once at start-up (a missing, malformed or NaN-bearing o
 at another Zg, stops the node with exit status 2), and every frame that cannot be used is dropped
 and counted in diagnostics. ``odom`` gives the cart's motion between frames, which moves the
 tracker's memory of the line and its prediction; without it each frame stands alone. Every output
-carries the image's stamp, so consumers can measure its age; on loss nothing is published and
-diagnostics say so.
+carries the image's stamp, so consumers can measure its age. Every frame is answered on
+``line/points``, the window points the line was measured from: empty when the line is lost or the
+frame could not be used (then nothing else is published, and diagnostics say so), so a lockstep
+simulator can wait for the tracker's answer to each frame.
 """
 
 from __future__ import annotations
@@ -139,10 +141,12 @@ class LineTrackerNode(Node):
             self.counts['odom_rejected'] += 1
 
     def _odom_at(self, stamp_s: float) -> tuple[float, float, float] | None:
-        """The cart's odom pose at ``stamp_s``: the last odometry at or before it, carried on
-        with its twist (at most ODOM_REACH_S)."""
+        """The cart's odom pose at ``stamp_s``: the last odometry stamped before it, carried on
+        with its twist (at most ODOM_REACH_S). Strictly before: in a lockstep simulation odometry
+        of the image's own instant may or may not have arrived yet, and the answer must not
+        depend on which."""
         for t, x, y, yaw, v, w in reversed(self.odom):
-            if t <= stamp_s:
+            if t < stamp_s:
                 dt = stamp_s - t
                 if dt > ODOM_REACH_S:
                     return None
@@ -168,6 +172,7 @@ class LineTrackerNode(Node):
             self.counts['dropped'] += 1
             self.last_drop = str(err)
             self.get_logger().warn(f'frame dropped: {err}', throttle_duration_sec=5.0)
+            self._publish_points(msg, [])
             return  # the tracker did not see it: the next motion counts from the last one it did
         self.odom_at_frame = at
         for win in result.windows:
@@ -176,6 +181,7 @@ class LineTrackerNode(Node):
         if result.line is None:
             self.counts['lost'] += 1
             self.lost_run += 1
+            self._publish_points(msg, [])
         else:
             self.counts['bridged' if result.line.bridged else 'tracked'] += 1
             self.lost_run = 0
@@ -204,13 +210,21 @@ class LineTrackerNode(Node):
             self.path_pub.publish(_path(line, pose.header, z))
         self.last_sigma_d = math.sqrt(max(line.covariance[0], 0.0))
         self.last_curvature = line.curvature_1pm
-        poly = PolygonStamped()  # every window that saw the line, near first (the ISCAN's points)
-        poly.header = pose.header
-        poly.polygon.points = [
-            Point32(x=w.ground_m[0], y=w.ground_m[1], z=z)
-            for w in result.windows
-            if w.ground_m is not None and w.status in ('found', 'dropped')
-        ]
+        # every window that saw the line, near first (the ISCAN's points)
+        self._publish_points(
+            image,
+            [
+                Point32(x=w.ground_m[0], y=w.ground_m[1], z=z)
+                for w in result.windows
+                if w.ground_m is not None and w.status in ('found', 'dropped')
+            ],
+        )
+
+    def _publish_points(self, image: Image, points: list[Point32]) -> None:
+        poly = PolygonStamped()
+        poly.header.stamp = image.header.stamp
+        poly.header.frame_id = 'base_link'
+        poly.polygon.points = points
         self.points_pub.publish(poly)
 
     def _collect(self) -> list[tuple[str, int, str, dict[str, Any]]]:

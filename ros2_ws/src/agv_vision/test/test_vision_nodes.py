@@ -138,6 +138,8 @@ def test_bad_frames_are_dropped_and_counted_and_loss_is_diagnosed() -> None:
         poses: list[PoseStamped] = []
         diags: list[DiagnosticArray] = []
         probe.create_subscription(PoseStamped, 'line/pose', poses.append, 10)
+        points: list[PolygonStamped] = []  # every frame is answered here, a lockstep's cue
+        probe.create_subscription(PolygonStamped, 'line/points', points.append, 10)
         probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
         debug_images: list[Image] = []
         probe.create_subscription(
@@ -158,12 +160,16 @@ def test_bad_frames_are_dropped_and_counted_and_loss_is_diagnosed() -> None:
         pub.publish(_image(np.full((480, 640), 5, np.uint8)))  # a blank frame: loss
         assert g.spin_until(lambda: tracker.counts['lost'] == 1, 10.0)
         assert not poses
+        # Dropped and lost frames are answered with no points, stamped as their image.
+        assert g.spin_until(lambda: len(points) == len(bad) + 1, 5.0)
+        assert all(not m.polygon.points and m.header.frame_id == 'base_link' for m in points)
         (status,) = tracker._collect()
         assert status[1] == tracker.diagnostics.WARN
         assert 'lost' in status[2]
         pub.publish(_image(good))
         pub.publish(_image(good))
         assert g.spin_until(lambda: len(poses) >= 1, 10.0)
+        assert g.spin_until(lambda: len(points[-1].polygon.points) == 3, 5.0)
         assert g.spin_until(lambda: len(debug_images) >= 2, 5.0)
         assert debug_images[-1].encoding == 'bgr8'
         assert g.spin_until(lambda: any(d.status for d in diags), 5.0)
