@@ -13,6 +13,8 @@ from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
 
+from agv_common.stamps import stamp_ns
+
 __all__ = [
     'TYPE_NAMES',
     'cmd_vel_message',
@@ -50,18 +52,18 @@ def cmd_vel_message(
     return out
 
 
-def stamp_of(msg: Twist | TwistStamped) -> float | None:
-    """A TwistStamped's stamp in seconds; None for a Twist or an unset (zero) stamp."""
+def stamp_of(msg: Twist | TwistStamped) -> int | None:
+    """A TwistStamped's stamp in nanoseconds; None for a Twist or an unset (zero) stamp."""
     if isinstance(msg, Twist):
         return None
-    s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    return s if s > 0.0 else None
+    ns = stamp_ns(msg.header.stamp)
+    return ns if ns > 0 else None
 
 
 def subscribe_cmd_vel(
     node: Any,
     stamped: bool,
-    callback: Callable[[Twist, float | None], None],
+    callback: Callable[[Twist, int | None], None],
     qos: Any = 10,
 ) -> Any:
     """A ``cmd_vel`` subscription of the graph's type whose callback gets the Twist either way,

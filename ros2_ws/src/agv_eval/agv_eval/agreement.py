@@ -13,18 +13,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ['EXACT', 'TOLERANCE', 'UNCOMPARED', 'disagreements']
+__all__ = ['TOLERANCE', 'disagreements']
 
-# Must be equal: outcomes and counts.
-EXACT = (
-    'completed',
-    'success',
-    'settled',
-    'collisions',
-    'lane_departures',
-    'line_length_m',
-    'dropped_samples',
-)
 # metric -> (absolute, relative): |a - b| <= absolute + relative * max(|a|, |b|).
 TOLERANCE: dict[str, tuple[float, float]] = {
     'completion_time_s': (0.1, 0.0),
@@ -45,8 +35,6 @@ TOLERANCE: dict[str, tuple[float, float]] = {
     'cmd_yaw_accel_rms_rps2': (0.02, 0.25),
     'line_pose_rate_hz': (0.5, 0.0),
 }
-# Wall-clock figures: they measure the host, not the run.
-UNCOMPARED = ('wall_time_s', 'real_time_factor')
 
 
 def _missing(v: Any) -> bool:
@@ -55,9 +43,11 @@ def _missing(v: Any) -> bool:
 
 def disagreements(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     """Every metric on which two runs' metrics differ beyond the tolerance, as 'name: a vs b'.
-    A metric named nowhere above must be equal, so a new metric needs a decision here."""
+    A metric not in TOLERANCE must be equal (outcomes and counts: completed, success, settled,
+    collisions, lane_departures, line_length_m, dropped_samples), and so must a new metric until
+    it is given a tolerance here."""
     out = []
-    for name in sorted((set(a) | set(b)) - set(UNCOMPARED)):
+    for name in sorted(set(a) | set(b)):
         x: Any = a.get(name)
         y: Any = b.get(name)
         if _missing(x) or _missing(y):

@@ -85,13 +85,25 @@ def plan_graph(
     galil_port_file: str = '',
     real_time_factor: float = 0.0,
     stamped: bool = True,
+    line_input: str | None = None,
 ) -> list[NodeLaunch]:
     """The nodes of a closed-loop run, cart_sim first. Ports not known yet are 0 / filled later.
 
     ``stamped`` is the cmd_vel type (``resolve_stamped``); the controller, galil_servo and
-    cart_sim's lockstep all get it, and the caller gives the same value to the run logger."""
+    cart_sim's lockstep all get it, and the caller gives the same value to the run logger.
+    ``line_input`` is the controller's (its params file's where None): the line topic it reads,
+    whose subscription the first lockstep step waits for."""
     world = str(course.path)
     nz = course.noise
+    if line_input is None:
+        line_input = str(controller_params(spec).get('line_input', 'chord'))
+    line_topic = 'line/pose' if line_input == 'pose' else 'line/points'
+    # In lockstep the camera's frames go reliably to the tracker (rclpy's QoS override
+    # parameters): a frame lost on a best-effort link is a frame the tracker never answers, and
+    # the gate then waits out its timeout (seen for the first frame of a run in processes).
+    image_qos = 'qos_overrides./camera/image_raw.{}.reliability'
+    camera_qos = {image_qos.format('publisher'): 'reliable'} if lockstep else {}
+    tracker_qos = {image_qos.format('subscription'): 'reliable'} if lockstep else {}
     st = {'use_sim_time': True}
     lock = (
         [
@@ -125,7 +137,7 @@ def plan_graph(
                         'sim/ground_truth sonar_sim',
                         'camera/image_raw line_tracker',
                         'odom line_tracker',
-                        f'line/points {spec.node_name}',
+                        f'{line_topic} {spec.node_name}',
                         'cmd_vel galil_servo',
                     ]
                     if lockstep
@@ -144,6 +156,7 @@ def plan_graph(
                 'loss_script': nz.camera_loss_script,
                 'noise_std': nz.camera_noise_std,
                 'seed': nz.camera_seed + seed,
+                **camera_qos,
             },
         ),
         NodeLaunch(
@@ -173,6 +186,7 @@ def plan_graph(
                 **st,
                 'style': 'bright' if course.world.line.bright else 'dark',
                 'line_width_m': course.world.line.width_m,
+                **tracker_qos,
             },
         ),
         NodeLaunch(

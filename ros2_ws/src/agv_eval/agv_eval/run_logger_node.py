@@ -26,6 +26,7 @@ from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
+from agv_common.stamps import stamp_s
 from agv_common.transforms import yaw_of
 from agv_eval.course import load_course
 from agv_eval.errors import CourseError
@@ -35,7 +36,7 @@ __all__ = ['RunLoggerConfig', 'RunLoggerNode', 'main']
 
 
 def _stamp_s(header: Any) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
+    return stamp_s(header.stamp)
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ class RunLoggerNode(Node):
         if done.size:
             self.completed_at = float(rows[done[0], 0])
 
-    def _on_cmd(self, m: Twist, _stamp_s: float | None) -> None:
+    def _on_cmd(self, m: Twist, _stamp_ns: int | None) -> None:
         if not self.done:
             self.rec.add('cmd', self._now(), m.linear.x, m.angular.z)
 

@@ -124,8 +124,11 @@ def run_in_process(
 
     spec = controller(controller_name)
     node_class(spec)  # fails early, naming the controller, if its package is missing
-    stamped = resolve_stamped(spec, (extra or {}).get(spec.node_name, {}).get('use_stamped'))
-    plan = plan_graph(course, spec, seed, lockstep=lockstep, stamped=stamped)
+    mine = (extra or {}).get(spec.node_name, {})
+    stamped = resolve_stamped(spec, mine.get('use_stamped'))
+    plan = plan_graph(
+        course, spec, seed, lockstep=lockstep, stamped=stamped, line_input=mine.get('line_input')
+    )
     ctx = Context()
     if domain_id is None:
         domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0'))
@@ -368,7 +371,7 @@ def run_processes(
         # is left out.
         start(
             plan[0],
-            {**plan[0].overrides, 'lockstep_timeout_s': 5.0, 'lockstep_start_settle_s': 0.5},
+            {**plan[0].overrides, 'lockstep_timeout_s': 5.0, 'lockstep_start_settle_s': 2.0},
         )
         deadline = time.monotonic() + 60.0
         while not (port_file.is_file() and port_file.read_text().strip()):

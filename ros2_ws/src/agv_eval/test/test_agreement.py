@@ -13,12 +13,11 @@ BASE = {
     'rms_cross_track_m': 0.0200,
     'completion_time_s': 17.58,
     'settling_time_s': math.nan,
-    'wall_time_s': 3.0,
 }
 
 
-def test_equal_runs_agree_and_wall_time_is_not_compared():
-    assert disagreements(BASE, {**BASE, 'wall_time_s': 30.0}) == []
+def test_equal_runs_agree():
+    assert disagreements(BASE, dict(BASE)) == []
 
 
 def test_a_difference_within_the_tolerance_is_accepted_and_one_beyond_it_named():

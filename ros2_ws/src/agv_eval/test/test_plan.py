@@ -43,6 +43,9 @@ def test_the_plan_maps_course_noise_and_seed_onto_the_simulators():
     # Every reader the first step waits for is a node of the plan.
     readers = [e.split() for e in plan['cart_sim'].overrides['lockstep_start_inputs']]
     assert {node for _, node in readers} <= set(plan) and len(readers) == 6
+    assert ['line/points', 'fuzzy_controller'] in readers  # its params file: line_input chord
+    pose = plan_graph(course, controller('fuzzy'), seed=7, line_input='pose')[0]
+    assert 'line/pose fuzzy_controller' in pose.overrides['lockstep_start_inputs']
     free = plan_graph(course, controller('fuzzy'), seed=0, lockstep=False)
     assert free[0].overrides['lockstep_topics'] == []
     assert free[0].overrides['lockstep_start_inputs'] == []
@@ -170,7 +173,11 @@ def test_the_course_paint_reaches_the_line_tracker(tmp_path):
         'use_sim_time': True,
         'style': 'dark',
         'line_width_m': 0.1,
+        # in lockstep no frame is lost on the way from the camera (nor sent best effort)
+        'qos_overrides./camera/image_raw.subscription.reliability': 'reliable',
     }
+    camera = plan['camera_sim'].overrides
+    assert camera['qos_overrides./camera/image_raw.publisher.reliability'] == 'reliable'
     bright = {
         n.node_name: n
         for n in plan_graph(load_course(find_course('straight')), controller('fuzzy'), seed=0)

@@ -9,7 +9,8 @@ curve or before a corner that line leans into the turn), with the curvature of t
 three of them; ``pose`` takes ``line/pose``, the tracker's fitted line at base_link.
 
 Inputs reach the core at the next control step, in stamp order, and only those stamped before
-that step's instant: a line or range stamped at the step's own instant waits for the next one. On
+that step's instant (integer nanoseconds, so a stamp of the step's own instant is equal to it, not
+a rounding apart): a line or range stamped at the step's own instant waits for the next one. On
 hardware every input is stamped before the step that reads it, so nothing changes; in a lockstep
 simulation an input of the step's own instant may or may not have arrived when the timer fires,
 and the command must not depend on which (runs in process and across processes agree).
@@ -33,6 +34,7 @@ from sensor_msgs.msg import Range
 from agv_common.cmd_vel import cmd_vel_message, cmd_vel_type
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config
+from agv_common.stamps import stamp_ns
 from agv_common.transforms import yaw_of
 from agv_follower.follower import Cfg, Command, Follower, SteeringLaw
 from agv_follower.perception import LineSample, chord_sample
@@ -60,8 +62,8 @@ class FollowerNode(Node, Generic[Cfg]):
         accept_live_changes(self, lambda: self.core.cfg, self.core.reconfigure)
         self.last: Command | None = None
         self.step_times_s: list[float] = []  # wall time of recent steps, for diagnostics/bench
-        # (stamp s, arrival number, hand-over to the core): inputs held for the next step
-        self._inbox: list[tuple[float, int, Callable[[], object]]] = []
+        # (due ns, stamp ns, arrival number, hand-over to the core): inputs for the next step
+        self._inbox: list[tuple[int, int, int, Callable[[], object]]] = []
         self._arrivals = itertools.count()
         self.received = 0  # inputs taken off the wire (held or handed over)
         self.inbox_dropped = 0
@@ -88,50 +90,52 @@ class FollowerNode(Node, Generic[Cfg]):
         """The node's record: the core's, so a live change has one copy to reach."""
         return self.core.cfg
 
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
-    def _stamp_s(self, header: Any) -> float:
-        s = header.stamp.sec + header.stamp.nanosec * 1e-9
-        return s if s > 0.0 else self._now_s()
+    def _stamp_ns(self, header: Any) -> int:
+        """The input's stamp; an unset (zero) one counts as its arrival."""
+        ns = stamp_ns(header.stamp)
+        return ns if ns > 0 else self._now_ns()
 
-    def _hold(self, stamp_s: float, deliver: Callable[[], object]) -> None:
+    def _hold(self, stamp: int, deliver: Callable[[], object]) -> None:
+        """Keep an input for the first step after its stamp; one stamped at or after the node's
+        instant (its own instant, or another host's clock ahead) goes with the next step."""
         self.received += 1
-        if len(self._inbox) >= INBOX_LIMIT:
+        if len(self._inbox) >= INBOX_LIMIT:  # steps stopped (a stalled clock): the newest count
             heapq.heappop(self._inbox)
             self.inbox_dropped += 1
-        # A NaN or inf stamp sorts nowhere: it goes to the core at once, which counts, drops it.
-        if not math.isfinite(stamp_s):
-            deliver()
-            return
-        heapq.heappush(self._inbox, (stamp_s, next(self._arrivals), deliver))
+        due = min(stamp, self._now_ns())
+        heapq.heappush(self._inbox, (due, stamp, next(self._arrivals), deliver))
 
-    def _deliver_before(self, now_s: float) -> None:
+    def _deliver_before(self, now_ns: int) -> None:
         inbox = self._inbox
-        while inbox and inbox[0][0] < now_s:
-            heapq.heappop(inbox)[2]()
+        while inbox and inbox[0][0] < now_ns:
+            heapq.heappop(inbox)[3]()
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position
         yaw = yaw_of(msg.pose.orientation)
-        sample = LineSample(p.x, p.y, yaw, math.nan, self._stamp_s(msg.header))
-        self._hold(sample.stamp_s, functools.partial(self.core.on_line, sample))
+        ns = self._stamp_ns(msg.header)
+        sample = LineSample(p.x, p.y, yaw, math.nan, ns * 1e-9)
+        self._hold(ns, functools.partial(self.core.on_line, sample))
 
     def _on_points(self, msg: PolygonStamped) -> None:
         pts = [(q.x, q.y) for q in msg.polygon.points]
-        sample = chord_sample(pts, self._stamp_s(msg.header))
+        ns = self._stamp_ns(msg.header)
+        sample = chord_sample(pts, ns * 1e-9)
         if sample is not None:  # a NaN reaches the core, which counts and drops it
-            self._hold(sample.stamp_s, functools.partial(self.core.on_line, sample))
+            self._hold(ns, functools.partial(self.core.on_line, sample))
 
     def _on_range(self, name: str, msg: Range) -> None:
-        stamp = self._stamp_s(msg.header)
-        self._hold(stamp, functools.partial(self.core.on_range, name, msg.range, stamp))
+        ns = self._stamp_ns(msg.header)
+        self._hold(ns, functools.partial(self.core.on_range, name, msg.range, ns * 1e-9))
 
     def _step(self) -> None:
         t0 = time.perf_counter()
-        now = self._now_s()
+        now = self._now_ns()
         self._deliver_before(now)
-        cmd = self.core.step(now)
+        cmd = self.core.step(now * 1e-9)
         self.step_times_s.append(time.perf_counter() - t0)
         del self.step_times_s[:-200]
         self.last = cmd

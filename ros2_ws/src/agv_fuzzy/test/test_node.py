@@ -184,10 +184,10 @@ def test_an_input_stamped_at_the_steps_own_instant_waits_for_the_next_step() -> 
         assert g.spin_until(lambda: ctl.core.steps > steps)
         held = ctl.core.perception._line
         assert held is not None and (held.stamp_s, held.y_m) == (1.0, 0.2)
+        line(1.2, 0.4)  # ahead of the node's clock (another host's): not held back
         line(1.05, 0.3)
-        line(1.2, 0.4)  # ahead of the clock: held until a step after it
         steps = ctl.core.steps
         at(1.1)
         assert g.spin_until(lambda: ctl.core.steps > steps)
-        assert ctl.core.perception._line.y_m == 0.3
+        assert ctl.core.perception._line.y_m == 0.4  # both went, in stamp order
         assert ctl.inbox_dropped == 0

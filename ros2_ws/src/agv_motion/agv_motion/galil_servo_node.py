@@ -4,15 +4,18 @@ Wiring only: parameters into ``ServoConfig``, ``cmd_vel`` into ``GalilServo.comm
 ``feedback_rate_hz`` into ``GalilServo.tick``, feedback out as ``odom`` and ``joint_states``.
 
 A command goes to the controller when it arrives, unless it is stamped at the node's own instant
-(or less than a tick after it): then it waits for the next tick, which sends it before that tick's
-queries. On hardware a command is always stamped before it arrives; in a lockstep simulation one of
-the tick's own instant may arrive before or after the tick, and when the wheels get it must not
-depend on which. A plain Twist has no stamp to judge by: it goes out at once (so runs across
-processes agree less closely with it).
+(in integer nanoseconds), or less than a tick after it: then it waits for the next tick, which
+sends it before that tick's queries. In a lockstep simulation a command of the tick's own instant
+may arrive before or after the tick, and when the wheels get it must not depend on which. On
+hardware a command is stamped before it arrives and goes out at once; only a sender whose clock
+runs up to a tick ahead of the driver's has its commands held, for at most one feedback period. A
+plain Twist has no stamp to judge by: it goes out at once (so runs across processes agree less
+closely with it). A non-finite command is never held: the servo counts and drops it.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from typing import Any
@@ -53,35 +56,42 @@ class GalilServoNode(Node):
         # Connect and ask for the first feedback before the outputs exist: a lockstep simulator
         # starts once the odom publisher is seen and then waits for the odometry of its first step.
         self.servo.tick(self._now())
-        self._held: tuple[float, float, float] | None = None  # (v, w, stamp s) for the next tick
+        self._held: tuple[float, float, int] | None = None  # (v, w, stamp ns) for the next tick
         subscribe_cmd_vel(self, self.cfg.use_stamped, self._on_cmd)
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.tf_pub = self.create_publisher(TFMessage, '/tf', 100) if self.cfg.publish_tf else None
-        self._period_s = 1.0 / self.cfg.servo.feedback_rate_hz
-        self.timer = self.create_timer(self._period_s, self._tick)
+        self._period_ns = round(1e9 / self.cfg.servo.feedback_rate_hz)
+        self.timer = self.create_timer(self._period_ns * 1e-9, self._tick)
         self.diag = DiagnosticsPublisher(self, self._diagnostics, hardware_id=self.cfg.servo.url)
 
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
-    def _on_cmd(self, msg: Twist, stamp_s: float | None) -> None:
-        now = self._now()
-        # Held until the next tick; a stamp further ahead is a skewed clock: sent at once.
-        if stamp_s is not None and now <= stamp_s < now + self._period_s:
-            if self._held is None or stamp_s >= self._held[2]:
-                self._held = (msg.linear.x, msg.angular.z, stamp_s)
+    def _now(self) -> float:
+        return self._now_ns() * 1e-9
+
+    def _on_cmd(self, msg: Twist, stamp_ns: int | None) -> None:
+        now_ns = self._now_ns()
+        v, w = msg.linear.x, msg.angular.z
+        finite = math.isfinite(v) and math.isfinite(w)  # the servo counts and drops the rest
+        if finite and stamp_ns is not None and now_ns <= stamp_ns < now_ns + self._period_ns:
+            if self._held is None or stamp_ns >= self._held[2]:
+                self._held = (v, w, stamp_ns)
             return
-        if stamp_s is not None and self._held is not None and stamp_s >= self._held[2]:
+        if finite and stamp_ns is not None and self._held and stamp_ns >= self._held[2]:
             self._held = None  # superseded
-        self.servo.command(msg.linear.x, msg.angular.z, now)
+        self.servo.command(v, w, now_ns * 1e-9)
 
     def _tick(self) -> None:
-        now = self._now()
+        now_ns = self._now_ns()
+        now = now_ns * 1e-9
         held = self._held
-        if held is not None and held[2] < now:
+        if held is not None and held[2] < now_ns:
             self._held = None
             self.servo.command(held[0], held[1], now)
+        elif held is not None and held[2] > now_ns + self._period_ns:
+            self._held = None  # the clock went back (a restarted simulation): stale
         fb = self.servo.tick(now)
         if fb is not None:
             self._publish(fb)

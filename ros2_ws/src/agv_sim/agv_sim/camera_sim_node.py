@@ -19,6 +19,7 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.time import Time
 from sensor_msgs.msg import Image
 
@@ -66,7 +67,12 @@ class CameraSimNode(Node):
         self.renderer = CameraRenderer(self.cfg, load_world(world_path))
         self.truths: deque[tuple[int, Odometry]] = deque(maxlen=8)  # (stamp ns, message)
         self.counts: Counter[str] = Counter()
-        self.pub = self.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
+        self.pub = self.create_publisher(  # sensor data; qos_overrides.* may make it reliable
+            Image,
+            'camera/image_raw',
+            qos_profile_sensor_data,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+        )
         self.sub = self.create_subscription(Odometry, 'sim/ground_truth', self._on_truth, 10)
         self._last_frame_ns = -1
         self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._on_timer)

@@ -31,6 +31,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from agv_common.config import param
+from agv_common.errors import ConfigError
 from agv_common.msgtypes import import_message
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_common.share import share_path
@@ -80,6 +81,18 @@ class CartSimConfig:
     sim: SimConfig = field(default_factory=SimConfig)
 
 
+def _parse_start_inputs(entries: list[str]) -> list[tuple[str, str]]:
+    """``['odom line_tracker', ...]`` -> (topic, node) pairs; ConfigError names a bad entry."""
+    out = []
+    for i, entry in enumerate(entries):
+        parts = entry.split()
+        if len(parts) != 2:
+            msg = f"lockstep_start_inputs[{i}] = {entry!r}: expected 'TOPIC NODE'"
+            raise ConfigError(msg)
+        out.append((parts[0], parts[1]))
+    return out
+
+
 def default_world() -> Path:
     """The packaged default world file."""
     return share_path('agv_sim', 'config', 'straight.world.yaml')
@@ -104,6 +117,7 @@ class CartSimNode(Node):
         self.gate = LockstepGate(
             parse_lockstep(self.cfg.lockstep_topics), self.cfg.lockstep_timeout_s
         )
+        self._start_inputs = _parse_start_inputs(self.cfg.lockstep_start_inputs)
         self._started = not self.gate.topics
         self._announced = -math.inf  # wall time of the last /clock
         self._connected_since: float | None = None  # wall time the start conditions held from
@@ -172,11 +186,9 @@ class CartSimNode(Node):
             if sub.get_publisher_count() == 0
         ]
         missing += [t for t in self.cfg.lockstep_start_topics if self.count_publishers(t) == 0]
-        for entry in self.cfg.lockstep_start_inputs:
-            topic, _, node = entry.partition(' ')
-            readers = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
-            if node.strip() not in readers:
-                missing.append(entry)
+        for topic, node in self._start_inputs:
+            if node not in {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}:
+                missing.append(f'{topic} {node}')
         if missing:
             self._connected_since = None
             if now - self._wall0 < self.cfg.lockstep_start_timeout_s:
@@ -187,7 +199,7 @@ class CartSimNode(Node):
             if now - self._connected_since < self.cfg.lockstep_start_settle_s:
                 return False
         if missing:
-            self.get_logger().warning(f'lockstep starts without publishers of {missing}')
+            self.get_logger().warning(f'lockstep starts without (publisher or reader) {missing}')
         # Nothing has happened before the first step: every participant has answered t = 0.
         for t in self.gate.topics:
             self.gate.heard(t.topic, self.sim.time_s)

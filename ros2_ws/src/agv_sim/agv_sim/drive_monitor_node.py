@@ -21,6 +21,7 @@ from agv_common.cmd_vel import cmd_vel_message, cmd_vel_type
 from agv_common.config import param
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
+from agv_common.stamps import stamp_s
 from agv_common.transforms import yaw_of
 from agv_sim.cart_sim_node import default_world
 from agv_sim.world import load_world
@@ -60,13 +61,13 @@ class DriveMonitorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_truth(self, m: Odometry) -> None:
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        t = stamp_s(m.header.stamp)
         p = m.pose.pose
         yaw = yaw_of(p.orientation)
         self.truth.append((t, p.position.x, p.position.y, yaw))
 
     def _on_odom(self, m: Odometry) -> None:
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        t = stamp_s(m.header.stamp)
         self.odom.append((t, m.pose.pose.position.x, m.pose.pose.position.y))
 
     def _tick(self) -> None:

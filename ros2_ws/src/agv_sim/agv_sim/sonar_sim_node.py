@@ -22,6 +22,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config, node_main
+from agv_common.stamps import stamp_s
 from agv_common.transforms import Pose2D, yaw_of
 from agv_sim.sonar_mcu import SonarMcu, SonarSimConfig, StreamServer, extrapolate
 from agv_sim.world import load_world
@@ -63,7 +64,7 @@ class SonarSimNode(Node):
         if not all(math.isfinite(v) for v in values):
             self.mcu.counters['nan_ground_truth'] += 1
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_s(msg.header.stamp)
         pose = Pose2D(p.position.x, p.position.y, yaw_of(p.orientation))
         self._truth = (stamp, pose, values[2], values[3])
         self._advance(stamp)

@@ -162,7 +162,7 @@ def test_a_command_of_the_drivers_own_instant_goes_out_at_its_next_tick(monkeypa
     """On sim time a TwistStamped stamped at galil_servo's own instant may arrive before or after
     its tick; it goes out at the next tick either way, ahead of that tick's TP/TV queries (so
     the simulator's step, which waits for the odometry they bring, has it). An older stamp, as
-    on hardware, goes out on arrival."""
+    on hardware, goes out on arrival; a NaN one is never held."""
     with ros_graph() as g:
         sim = g.add(CartSimNode(context=g.context))
         url = Parameter('servo.url', value=f'socket://127.0.0.1:{sim.port}')
@@ -170,26 +170,42 @@ def test_a_command_of_the_drivers_own_instant_goes_out_at_its_next_tick(monkeypa
         assert g.spin_until(lambda: servo.servo.client is not None)
         client = servo.servo.client
         assert g.spin_until(lambda: client.outstanding < 28)  # room for this tick's queries
-        t0 = servo._now()  # the sim's time: the replies outstanding are not overdue
-        now = {'t': t0}
-        monkeypatch.setattr(servo, '_now', lambda: now['t'])
-        tw = Twist()
-        tw.linear.x = 0.5
+        t0 = servo._now_ns()  # the sim's time: the replies outstanding are not overdue
+        tick = round(1e9 / servo.cfg.servo.feedback_rate_hz)
+        now = {'ns': t0}
+        monkeypatch.setattr(servo, '_now_ns', lambda: now['ns'])
+
+        def twist(v: float) -> Twist:
+            tw = Twist()
+            tw.linear.x = v
+            return tw
 
         def queued() -> list[str]:
             return [p.command for p in client._pending]
 
         sent = client.sent
-        servo._on_cmd(tw, t0)  # stamped at the driver's instant: held
+        servo._on_cmd(twist(0.5), t0)  # stamped at the driver's instant: held
         assert client.sent == sent and servo._held == (0.5, 0.0, t0)
-        servo._on_cmd(tw, t0 + 0.5 / servo.cfg.servo.feedback_rate_hz)  # a newer one of it
-        assert client.sent == sent
-        now['t'] = t0 + 1.0 / servo.cfg.servo.feedback_rate_hz
+        servo._on_cmd(twist(0.6), t0 + tick // 2)  # a newer one of that tick replaces it
+        servo._on_cmd(twist(0.4), t0)  # an older one does not
+        servo._on_cmd(twist(math.nan), t0)  # counted and dropped by the servo, never held
+        assert client.sent == sent and servo._held == (0.6, 0.0, t0 + tick // 2)
+        assert servo.servo.counters['dropped_non_finite'] == 1
+        now['ns'] = t0 + tick
         servo._tick()
         cmds = queued()
         jog = max(i for i, c in enumerate(cmds) if c.startswith('JG'))
         assert jog < max(i for i, c in enumerate(cmds) if c == 'TP AB')  # this tick's query
         assert servo._held is None
         sent = client.sent
-        servo._on_cmd(tw, t0)  # stamped before the driver's instant: at once
+        servo._on_cmd(twist(0.5), t0)  # stamped before the driver's instant: at once
         assert client.sent > sent and queued()[-1].startswith('JG')
+
+        def left(jg: str) -> int:
+            return abs(int(jg.split()[1].split(',')[0]))
+
+        assert left(cmds[jog]) / left(queued()[-1]) == pytest.approx(0.6 / 0.5, rel=0.01)
+        servo._on_cmd(twist(0.5), now['ns'])
+        now['ns'] = t0 - 10 * tick  # the clock went back: the held command is stale
+        servo._tick()
+        assert servo._held is None and not queued()[-1].startswith('JG')

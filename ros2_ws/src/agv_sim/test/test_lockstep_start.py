@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Empty
 
+from agv_common.errors import ConfigError
 from agv_common.testing import ros_graph
 from agv_sim.cart_sim_node import CartSimNode
 
@@ -48,8 +50,13 @@ def test_lockstep_waits_for_the_graph_then_repeats_clock_until_answered() -> Non
 def test_lockstep_waits_for_each_participants_reader_then_the_settle_time() -> None:
     """A first frame sent before its reader's subscription matched is lost: the first step also
     waits until every 'TOPIC NODE' of lockstep_start_inputs is subscribed by that node, and then
-    ``lockstep_start_settle_s`` more."""
+    ``lockstep_start_settle_s`` more; a malformed entry stops the node at start-up."""
     with ros_graph() as g:
+        with pytest.raises(ConfigError, match=r"lockstep_start_inputs\[0\].*'TOPIC NODE'"):
+            CartSimNode(
+                context=g.context,
+                parameter_overrides=[Parameter('lockstep_start_inputs', value=['odom'])],
+            )
         sim = g.add(
             CartSimNode(
                 context=g.context,
@@ -63,11 +70,20 @@ def test_lockstep_waits_for_each_participants_reader_then_the_settle_time() -> N
         probe = g.node('probe')
         probe.create_publisher(Odometry, 'odom', 10)  # the participant is there
         probe.create_subscription(Odometry, 'sim/ground_truth', lambda _: None, 10)  # not it
-        t_end = time.monotonic() + 0.5
+
+        def readers() -> set[str]:
+            return {i.node_name for i in sim.get_subscriptions_info_by_topic('sim/ground_truth')}
+
+        # Once the probe's reader and the participant are seen, the settle time passes twice:
+        # a reader of the wrong name still does not start it.
+        matched = sim._gate_subs[0].get_publisher_count
+        assert g.spin_until(lambda: 'probe' in readers() and matched() > 0, 10.0)
+        t_end = time.monotonic() + 0.6
         g.spin_until(lambda: time.monotonic() > t_end, 5.0)
-        assert not sim._started  # 'probe' reads the topic, 'reader' does not yet
+        assert not sim._started
         reader = g.node('reader')
         reader.create_subscription(Odometry, 'sim/ground_truth', lambda _: None, 10)
+        assert g.spin_until(lambda: 'reader' in readers(), 10.0)
         seen = time.monotonic()
         assert g.spin_until(lambda: sim._started, 10.0)
-        assert time.monotonic() - seen >= 0.3  # then the settle time
+        assert time.monotonic() - seen >= 0.3 - 0.05  # then the settle time

@@ -45,6 +45,7 @@ from sensor_msgs.msg import Image, JointState, Range
 from agv_common.cmd_vel import subscribe_cmd_vel
 from agv_common.errors import ConfigError
 from agv_common.ros import declare_config, node_main
+from agv_common.stamps import stamp_ns
 from agv_common.transforms import yaw_of
 from agv_eval.course import find_course, load_course
 from agv_eval.errors import CourseError
@@ -67,10 +68,6 @@ __all__ = ['FoxgloveViewNode', 'main']
 
 TRACKER_STALE_S = 1.0  # the tracker's points are dropped from the scene after this [s of wall time]
 GROUND_TRUTH_STALE_S = 1.0  # odom drives /tf when no ground truth came for this long [s of wall]
-
-
-def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _pose(p: Any, q: Any) -> Pose:
@@ -257,7 +254,7 @@ class FoxgloveViewNode(Node):
             cross, heading, arc = self.cross_track.update(
                 p.position.x, p.position.y, yaw_of(p.orientation)
             )
-            stamp = _ns(msg.header.stamp)
+            stamp = stamp_ns(msg.header.stamp)
             if self._wanted('/plot/errors'):
                 self._log(
                     '/plot/errors', plots.errors_record(stamp * 1e-9, cross, heading, arc), stamp
@@ -269,7 +266,7 @@ class FoxgloveViewNode(Node):
         self._pose_msg('/pose/odom', msg, tf=not truth_fresh)
 
     def _pose_msg(self, topic: str, msg: Odometry, tf: bool) -> None:
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         frame = msg.header.frame_id or 'odom'
         if self._wanted(topic):
@@ -283,10 +280,11 @@ class FoxgloveViewNode(Node):
         pts = np.array([[p.x, p.y, p.z] for p in msg.polygon.points], dtype=float).reshape(-1, 3)
         self._tracker_points = pts
         self._tracker_frame = msg.header.frame_id or 'base_link'
-        self._tracker_wall = time.monotonic()
+        if len(pts):  # an empty answer is a lost line: the last fit goes stale, as before
+            self._tracker_wall = time.monotonic()
         if not self._wanted('/camera/windows'):
             return
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         ann = window_annotations(
             self.camera, pts, self.cfg.window_width_px, self.cfg.window_height_px, stamp
         )
@@ -300,7 +298,7 @@ class FoxgloveViewNode(Node):
         self._tracker_wall = time.monotonic()
 
     def _on_line_pose(self, msg: PoseStamped) -> None:
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         rec = {
             't_s': stamp * 1e-9,
             'distance_m': msg.pose.position.y,
@@ -310,7 +308,7 @@ class FoxgloveViewNode(Node):
 
     def _on_range(self, name: str, msg: Range) -> None:
         self._ranges[name] = float(msg.range)
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         self._log('/plot/sonar', {'t_s': stamp * 1e-9, **self._ranges}, stamp)
 
     def _on_image(self, topic: str, msg: Image) -> None:
@@ -320,7 +318,7 @@ class FoxgloveViewNode(Node):
         if wall - self._image_wall.get(topic, -math.inf) < 1.0 / self.cfg.image_max_rate_hz:
             self.counters['images_dropped'] += 1
             return
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         try:
             out = image_message(
                 msg.encoding,
@@ -347,7 +345,7 @@ class FoxgloveViewNode(Node):
             self._log('/camera/calibration', cal, stamp)
 
     def _on_joints(self, msg: JointState) -> None:
-        stamp = _ns(msg.header.stamp)
+        stamp = stamp_ns(msg.header.stamp)
         rec = plots.wheels_record(
             stamp * 1e-9, list(msg.name), list(msg.velocity), self.cfg.wheel_radius_m
         )
@@ -358,13 +356,13 @@ class FoxgloveViewNode(Node):
         want = self.cfg.supervisor_status
         for st in msg.status:
             if st.name == want or st.name.endswith(f': {want}'):
-                stamp = _ns(msg.header.stamp)
+                stamp = stamp_ns(msg.header.stamp)
                 values = {kv.key: kv.value for kv in st.values}
                 rec = plots.supervisor_record(stamp * 1e-9, values)
                 if rec is not None:
                     self._log('/plot/supervisor', rec, stamp)
 
-    def _on_cmd(self, msg: Twist, _stamp_s: float | None) -> None:
+    def _on_cmd(self, msg: Twist, _stamp_ns: int | None) -> None:
         now = self._now_ns()
         self._log('/plot/cmd_vel', plots.cmd_record(now * 1e-9, msg.linear.x, msg.angular.z), now)
 

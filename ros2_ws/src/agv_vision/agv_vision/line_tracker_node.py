@@ -8,8 +8,8 @@ and counted in diagnostics. ``odom`` gives the cart's motion between frames, whi
 tracker's memory of the line and its prediction; without it each frame stands alone. Every output
 carries the image's stamp, so consumers can measure its age. Every frame is answered on
 ``line/points``, the window points the line was measured from: empty when the line is lost or the
-frame could not be used (then nothing else is published, and diagnostics say so), so a lockstep
-simulator can wait for the tracker's answer to each frame.
+frame could not be used (then no line/pose, covariance pose or path, and diagnostics say so), so a
+lockstep simulator can wait for the tracker's answer to each frame.
 """
 
 from __future__ import annotations
@@ -32,11 +32,13 @@ from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Image
 
 from agv_common.errors import ConfigError
 from agv_common.ros import DiagnosticsPublisher, accept_live_changes, declare_config, node_main
 from agv_common.share import share_path
+from agv_common.stamps import stamp_s
 from agv_common.transforms import Pose2D, wrap_angle, yaw_of, yaw_quaternion
 from agv_vision.calibration import load_calibration
 from agv_vision.errors import CalibrationError, ImageError
@@ -107,7 +109,13 @@ class LineTrackerNode(Node):
             else None
         )
         self.sub = self.create_subscription(
-            Image, 'camera/image_raw', self._on_image, qos_profile_sensor_data
+            Image,
+            'camera/image_raw',
+            self._on_image,
+            qos_profile_sensor_data,
+            # qos_overrides./camera/image_raw.subscription.reliability: a lockstep run makes it
+            # reliable (with the camera's publisher) so no frame is lost to the wire
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
         )
         self.diagnostics = DiagnosticsPublisher(self, self._collect, 1.0)
         self.get_logger().info(f'calibration {path}: {self.calibration.summary()}')
@@ -133,7 +141,7 @@ class LineTrackerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         p, t = msg.pose.pose, msg.twist.twist
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_s(msg.header.stamp)
         row = (stamp, p.position.x, p.position.y, yaw_of(p.orientation), t.linear.x, t.angular.z)
         if all(math.isfinite(v) for v in row):
             self.odom.append(row)
@@ -164,7 +172,7 @@ class LineTrackerNode(Node):
 
     def _on_image(self, msg: Image) -> None:
         self.counts['frames'] += 1
-        at = self._odom_at(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        at = self._odom_at(stamp_s(msg.header.stamp))
         try:
             gray = decode_image(msg.encoding, msg.width, msg.height, msg.step, msg.data)
             result = self._tracker_for(msg.width, msg.height).process(gray, self._motion(at))
