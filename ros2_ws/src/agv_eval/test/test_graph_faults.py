@@ -77,9 +77,10 @@ def test_a_blank_camera_stops_the_cart_and_it_drives_on_when_the_image_returns()
     r = run_in_process(course, 'fuzzy', 0, duration_s=18.0, extra=extra)
     log = r.log
     # Vision lost at 4.5 s (pose_timeout_s): slow to a creep (0.2 of top speed) at the jog DC
-    # (from 1.8 m/s at 0.92 m/s^2: by 6.1 s), then stop after lost_timeout_s (3 s).
+    # (from 1.8 m/s at 0.92 m/s^2: by 6.1 s), then stop after lost_timeout_s (3 s): from the
+    # creep at the same DC by 7.9 s, a control step and a servo tick later, so still by 8.1 s.
     assert _speed(log, 6.2, 7.0).max() < 0.2 * 1.8 + 0.01
-    assert np.abs(_speed(log, 8.0, 10.0)).max() < 1e-3
+    assert np.abs(_speed(log, 8.1, 10.0)).max() < 1e-3
     assert np.abs(log.truth[:, 2]).max() < 0.1  # it stayed on the line
     assert _speed(log, 13.0, 18.0).max() > 1.2
     assert r.metrics['collisions'] == 0
