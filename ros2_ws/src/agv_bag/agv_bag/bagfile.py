@@ -61,7 +61,15 @@ def _distro(metadata: str) -> str:
     return metadata.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}')
 
 
-class _JazzyMcap(McapWriter):
+class _JazzyDistro:
+    """Closes a rosbags storage writer with rosbag2's distro in its metadata (rosbags writes
+    ``rosbags``)."""
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, _distro(metadata))  # type: ignore[misc]
+
+
+class _JazzyMcap(_JazzyDistro, McapWriter):
     """rosbags' MCAP writer with rosbag2's channel metadata and distro."""
 
     def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
@@ -86,18 +94,12 @@ class _JazzyMcap(McapWriter):
         self.channel_stats[connection.id] = 0
         write_channel(self.chunk.bio, self.channels[-1], self.schemas)
 
-    def close(self, version: int, metadata: str) -> None:
-        super().close(version, _distro(metadata))
 
-
-class _JazzySqlite3(Sqlite3Writer):
+class _JazzySqlite3(_JazzyDistro, Sqlite3Writer):
     """rosbags' sqlite3 writer with rosbag2's distro in its ``schema`` table and the metadata
     row (rosbags writes ``rosbags`` in both)."""
 
     SQLITE_SCHEMA = Sqlite3Writer.SQLITE_SCHEMA.replace("'rosbags'", f"'{ROS_DISTRO}'")
-
-    def close(self, version: int, metadata: str) -> None:
-        super().close(version, _distro(metadata))
 
 
 class _JazzyWriter(Writer):
@@ -272,7 +274,7 @@ class BagWriter:
                 mcap.close_chunk()  # rosbags' own chunk writer, called early
             self._flush_finished_chunks()
             mcap.bio.flush()
-        elif self.storage == 'sqlite3' and isinstance(self._writer.storage, Sqlite3Writer):
+        elif isinstance(self._writer.storage, Sqlite3Writer):
             self._writer.storage.conn.commit()  # rosbags commits only at close otherwise
 
     def close(self) -> None:

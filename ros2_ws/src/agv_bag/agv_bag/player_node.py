@@ -98,7 +98,7 @@ class PlayerNode(Node):
     def finished(self) -> bool:
         return self.playback.finished
 
-    def _on_answer(self, topic: str, _msg: Any = None) -> None:
+    def _on_answer(self, topic: str, _msg: Any) -> None:
         if self.lockstep is not None:
             self.lockstep.heard(topic, self._clock_now_ns)
 

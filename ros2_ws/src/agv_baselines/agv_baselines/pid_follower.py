@@ -15,7 +15,6 @@ not kick the output when the line comes back.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from agv_common.config import param
 from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer
@@ -68,8 +67,8 @@ class Pid:
         if last is not None and t_s <= last[1]:
             return self.output
         self._last = (error, t_s)
-        dt = math.inf if last is None else t_s - last[1]
-        if last is not None and dt <= self.max_gap_s:  # (no last sample: dt is inf)
+        dt = 0.0 if last is None else t_s - last[1]
+        if last is not None and dt <= self.max_gap_s:
             raw = (error - last[0]) / dt
             alpha = dt / (self.tau_s + dt)
             self.derivative += alpha * (raw - self.derivative)

@@ -43,10 +43,11 @@ class Joint:
     child: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
-    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)  # unit length (the parser normalises it)
 
-    @property
+    @functools.cached_property
     def quaternion(self) -> tuple[float, float, float, float]:
+        """The origin's rotation; a joint's moves are turned after it, every message."""
         return quaternion_from_rpy(*self.rpy)
 
 
@@ -79,6 +80,14 @@ class CartDescription:
     camera_yaw_rad: float
     body_length_m: float
     body_width_m: float
+
+    @property
+    def body_half_length_m(self) -> float:
+        return self.body_length_m / 2.0
+
+    @property
+    def body_half_width_m(self) -> float:
+        return self.body_width_m / 2.0
 
     @property
     def fixed_joints(self) -> tuple[Joint, ...]:
@@ -118,6 +127,11 @@ def _joint(el: ET.Element) -> Joint:
     rpy = _vec3(origin.get('rpy') if origin is not None else None, where)
     axis_el = el.find('axis')
     axis = _vec3(axis_el.get('xyz'), where) if axis_el is not None else (1.0, 0.0, 0.0)
+    norm = math.sqrt(sum(a * a for a in axis))
+    if not norm > 0.0:
+        msg = f'{where}: axis {axis} has no direction'
+        raise ConfigError(msg)
+    axis = (axis[0] / norm, axis[1] / norm, axis[2] / norm)
     return Joint(
         name, el.get('type', ''), parent.get('link', ''), child.get('link', ''), xyz, rpy, axis
     )

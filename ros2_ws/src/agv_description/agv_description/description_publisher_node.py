@@ -45,9 +45,8 @@ def transform(joint: Joint, stamp: Any, angle_rad: float = 0.0) -> TransformStam
     t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = joint.xyz
     q = joint.quaternion
     if angle_rad:
-        ax, ay, az = joint.axis
-        n = math.sqrt(ax * ax + ay * ay + az * az) or 1.0
-        s = math.sin(angle_rad / 2.0) / n
+        ax, ay, az = joint.axis  # unit length
+        s = math.sin(angle_rad / 2.0)
         q = quaternion_multiply(q, (ax * s, ay * s, az * s, math.cos(angle_rad / 2.0)))
     r = t.transform.rotation
     r.x, r.y, r.z, r.w = q

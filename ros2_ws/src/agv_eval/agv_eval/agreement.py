@@ -52,7 +52,7 @@ def disagreements(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
         y: Any = b.get(name)
         if _missing(x) or _missing(y):
             ok = _missing(x) and _missing(y)
-        elif name in TOLERANCE and not isinstance(x, bool):
+        elif name in TOLERANCE:
             absolute, relative = TOLERANCE[name]
             ok = abs(x - y) <= absolute + relative * max(abs(x), abs(y))
         else:

@@ -23,10 +23,11 @@ __all__ = [
     'CAMERA_PERIOD_S',
     'NodeLaunch',
     'cli_overrides',
+    'cmd_vel_stamped',
     'controller_params',
     'controller_period_s',
+    'controller_values',
     'plan_graph',
-    'resolve_stamped',
 ]
 
 CAMERA_PERIOD_S = 1.0 / 30.0  # camera_sim rate [s]
@@ -58,21 +59,27 @@ def controller_params(spec: ControllerSpec) -> dict[str, Any]:
         return {}
 
 
-def controller_period_s(spec: ControllerSpec, params: dict[str, Any] | None = None) -> float:
-    """The controller's cmd_vel period from its params file's ``rate_hz`` (20 Hz if absent)."""
+def controller_values(
+    spec: ControllerSpec, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The controller's parameters in a run: its params file's, then the run's own overrides.
+    Read once per run; ``plan_graph`` and the runner take their answers from it."""
+    return {**controller_params(spec), **(overrides or {})}
+
+
+def cmd_vel_stamped(values: dict[str, Any]) -> bool:
+    """The run's cmd_vel type from ``controller_values``: TwistStamped unless ``use_stamped`` is
+    false; every node of the run gets the one answer."""
+    return bool(values.get('use_stamped', True))
+
+
+def controller_period_s(values: dict[str, Any]) -> float:
+    """The controller's cmd_vel period from ``controller_values``' ``rate_hz`` (20 Hz if absent)."""
     try:
-        rate = float((controller_params(spec) if params is None else params).get('rate_hz', 20.0))
+        rate = float(values.get('rate_hz', 20.0))
     except (TypeError, ValueError):
         rate = 20.0
     return 1.0 / rate if rate > 0.0 else 0.05
-
-
-def resolve_stamped(spec: ControllerSpec, override: bool | None = None) -> bool:
-    """The run's cmd_vel type: ``override`` (the run's own ``use_stamped``), else the controller's
-    params file, else TwistStamped; every node of the run gets the one answer."""
-    if override is not None:
-        return bool(override)
-    return bool(controller_params(spec).get('use_stamped', True))
 
 
 def plan_graph(
@@ -84,20 +91,19 @@ def plan_graph(
     sonar_port: int = 0,
     galil_port_file: str = '',
     real_time_factor: float = 0.0,
-    stamped: bool = True,
-    line_input: str | None = None,
+    controller: dict[str, Any] | None = None,
 ) -> list[NodeLaunch]:
     """The nodes of a closed-loop run, cart_sim first. Ports not known yet are 0 / filled later.
 
-    ``stamped`` is the cmd_vel type (``resolve_stamped``); the controller, galil_servo and
-    cart_sim's lockstep all get it, and the caller gives the same value to the run logger.
-    ``line_input`` is the controller's (its params file's where None): the line topic it reads,
-    whose subscription the first lockstep step waits for."""
+    ``controller`` is ``controller_values`` (read here where None): its cmd_vel type goes to the
+    controller, galil_servo and cart_sim's lockstep (the caller gives ``cmd_vel_stamped`` of the
+    same values to the run logger), its period to the lockstep, and its ``line_input`` names the
+    line topic whose subscription the first lockstep step waits for."""
     world = str(course.path)
     nz = course.noise
-    if line_input is None:
-        line_input = str(controller_params(spec).get('line_input', 'chord'))
-    line_topic = 'line/pose' if line_input == 'pose' else 'line/points'
+    values = controller_values(spec) if controller is None else controller
+    stamped = cmd_vel_stamped(values)
+    line_topic = 'line/pose' if values.get('line_input') == 'pose' else 'line/points'
     # In lockstep the camera's frames go reliably to the tracker (rclpy's QoS override
     # parameters): a frame lost on a best-effort link is a frame the tracker never answers, and
     # the gate then waits out its timeout (seen for the first frame of a run in processes).
@@ -108,7 +114,7 @@ def plan_graph(
     lock = (
         [
             f'odom nav_msgs/msg/Odometry {ODOM_PERIOD_S}',
-            f'cmd_vel {TYPE_NAMES[stamped]} {controller_period_s(spec):.9g}',
+            f'cmd_vel {TYPE_NAMES[stamped]} {controller_period_s(values):.9g}',
             f'camera/image_raw sensor_msgs/msg/Image {CAMERA_PERIOD_S:.9g}',
             # The tracker answers every frame here (empty when the line is lost): without it the
             # controller's step would race the tracker's line of the same instant.

@@ -36,8 +36,8 @@ __all__ = [
 Array = NDArray[np.float64]
 
 # The cart body, a rectangle centred on base_link (docs/architecture.md, "Cart geometry").
-BODY_HALF_LENGTH_M = default_description().body_length_m / 2.0  # the cart's URDF
-BODY_HALF_WIDTH_M = default_description().body_width_m / 2.0
+BODY_HALF_LENGTH_M = default_description().body_half_length_m  # the cart's URDF
+BODY_HALF_WIDTH_M = default_description().body_half_width_m
 START_SPEED_MPS = 0.2  # the cart counts as started at this ground speed [m/s]
 # Ground truth at 50 Hz moves a few centimetres a sample: a foot further along the line than this
 # from the last one is on another branch of the line (where it passes near itself).

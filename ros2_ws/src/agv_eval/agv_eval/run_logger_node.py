@@ -35,10 +35,6 @@ from agv_eval.runlog import Recorder, RunLog
 __all__ = ['RunLoggerConfig', 'RunLoggerNode', 'main']
 
 
-def _stamp_s(header: Any) -> float:
-    return stamp_s(header.stamp)
-
-
 @dataclass(frozen=True)
 class RunLoggerConfig:
     course: str = param('', 'Course YAML file of this run (its line decides completion)')
@@ -84,7 +80,7 @@ class RunLoggerNode(Node):
     def _on_truth(self, m: Odometry) -> None:
         if self.done:
             return
-        t = _stamp_s(m.header)
+        t = stamp_s(m.header.stamp)
         p = m.pose.pose
         tw = m.twist.twist
         if not self.rec.add(
@@ -126,11 +122,13 @@ class RunLoggerNode(Node):
         except (ValueError, IndexError):
             self.rec.dropped['wheels'] += 1
             return
-        self.rec.add('wheels', _stamp_s(m.header), wl, wr)
+        self.rec.add('wheels', stamp_s(m.header.stamp), wl, wr)
 
     def _on_line(self, m: PoseStamped) -> None:
         if not self.done:
-            self.rec.add('line', _stamp_s(m.header), m.pose.position.y, yaw_of(m.pose.orientation))
+            self.rec.add(
+                'line', stamp_s(m.header.stamp), m.pose.position.y, yaw_of(m.pose.orientation)
+            )
 
     def finish(self) -> RunLog:
         """Freeze and write the log (once); in a process of its own, then exit."""

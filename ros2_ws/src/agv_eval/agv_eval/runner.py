@@ -23,7 +23,13 @@ from typing import Any
 
 from agv_eval.course import Course
 from agv_eval.errors import RunError
-from agv_eval.graph import NodeLaunch, cli_overrides, plan_graph, resolve_stamped
+from agv_eval.graph import (
+    NodeLaunch,
+    cli_overrides,
+    cmd_vel_stamped,
+    controller_values,
+    plan_graph,
+)
 from agv_eval.metrics import compute_metrics
 from agv_eval.registry import controller, node_class
 from agv_eval.runlog import RunLog, load_runlog
@@ -124,11 +130,9 @@ def run_in_process(
 
     spec = controller(controller_name)
     node_class(spec)  # fails early, naming the controller, if its package is missing
-    mine = (extra or {}).get(spec.node_name, {})
-    stamped = resolve_stamped(spec, mine.get('use_stamped'))
-    plan = plan_graph(
-        course, spec, seed, lockstep=lockstep, stamped=stamped, line_input=mine.get('line_input')
-    )
+    values = controller_values(spec, (extra or {}).get(spec.node_name))
+    stamped = cmd_vel_stamped(values)
+    plan = plan_graph(course, spec, seed, lockstep=lockstep, controller=values)
     ctx = Context()
     if domain_id is None:
         domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0'))
@@ -308,7 +312,8 @@ def run_processes(
     log_file = out_dir / 'runlog.json'
     log_file.unlink(missing_ok=True)
     sonar_port = _free_port()
-    stamped = resolve_stamped(spec)
+    values = controller_values(spec)
+    stamped = cmd_vel_stamped(values)
     plan = plan_graph(
         course,
         spec,
@@ -316,7 +321,7 @@ def run_processes(
         lockstep=lockstep,
         sonar_port=sonar_port,
         galil_port_file=str(port_file),
-        stamped=stamped,
+        controller=values,
     )
     env = dict(os.environ)
     if launcher == 'python':

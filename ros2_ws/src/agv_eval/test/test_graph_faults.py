@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
 
 from agv_common.ros import DiagnosticsPublisher
 from agv_eval.course import find_course, load_course
@@ -50,12 +51,12 @@ def test_a_stalled_sonar_stream_caps_the_speed_and_says_so_until_it_returns() ->
     def stall(view: RunView) -> None:
         sonar = view.nodes['sonar_sim']
         if view.sim_s >= 4.0 and 'stalled' not in seen:
-            sonar.stall = True
+            assert sonar.set_parameters([Parameter('fault_stall', value=True)])[0].successful
             seen['stalled'] = view.sim_s
         if view.sim_s >= 9.0 and 'diag' not in seen:
             seen['diag'] = view.nodes['fuzzy_controller']._collect()[0]
         if view.sim_s >= 10.0 and 'resumed' not in seen:
-            sonar.stall = False
+            assert sonar.set_parameters([Parameter('fault_stall', value=False)])[0].successful
             seen['resumed'] = view.sim_s
 
     r = run_in_process(

@@ -12,7 +12,7 @@ import yaml
 
 from agv_eval.course import find_course, load_course
 from agv_eval.errors import UnknownControllerError
-from agv_eval.graph import cli_overrides, plan_graph
+from agv_eval.graph import cli_overrides, controller_values, plan_graph
 from agv_eval.registry import CONTROLLERS, available, controller, params_file
 from agv_eval.report import summarise, write_report
 from agv_eval.runner import launch_argv
@@ -44,8 +44,16 @@ def test_the_plan_maps_course_noise_and_seed_onto_the_simulators():
     readers = [e.split() for e in plan['cart_sim'].overrides['lockstep_start_inputs']]
     assert {node for _, node in readers} <= set(plan) and len(readers) == 6
     assert ['line/points', 'fuzzy_controller'] in readers  # its params file: line_input chord
-    pose = plan_graph(course, controller('fuzzy'), seed=7, line_input='pose')[0]
+    fuzzy = controller('fuzzy')
+    pose = plan_graph(
+        course, fuzzy, seed=7, controller=controller_values(fuzzy, {'line_input': 'pose'})
+    )[0]
     assert 'line/pose fuzzy_controller' in pose.overrides['lockstep_start_inputs']
+    # The cmd_vel type and period come from the same values: the params file, then the run's.
+    twist = controller_values(fuzzy, {'use_stamped': False, 'rate_hz': 10.0})
+    plain = plan_graph(course, fuzzy, seed=7, controller=twist)
+    assert 'cmd_vel geometry_msgs/msg/Twist 0.1' in plain[0].overrides['lockstep_topics']
+    assert plain[5].overrides['use_stamped'] is False and plain[6].overrides['use_stamped'] is False
     free = plan_graph(course, controller('fuzzy'), seed=0, lockstep=False)
     assert free[0].overrides['lockstep_topics'] == []
     assert free[0].overrides['lockstep_start_inputs'] == []

@@ -87,14 +87,14 @@ class FollowerConfig:
         5.0,
     )
     body_front_m: float = param(
-        default_description().body_length_m / 2.0,
+        default_description().body_half_length_m,
         'body front ahead of base_link [m]',
         0.0,
         5.0,
         urdf=True,
     )
     body_half_width_m: float = param(
-        default_description().body_width_m / 2.0, 'half the body width [m]', 0.05, 3.0, urdf=True
+        default_description().body_half_width_m, 'half the body width [m]', 0.05, 3.0, urdf=True
     )
     path_margin_m: float = param(
         0.1, 'echoes within body_half_width_m + this of the centreline are in the path [m]', 0, 2

@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from agv_description.cart import default_description
 from agv_fuzzy.rulebase import RuleBase, loads_rulebase
 
 __all__ = [
@@ -87,7 +88,7 @@ BOUNDS: dict[str, tuple[float, float, float]] = {
     'obstacle_width_m': (2.0, 0.2, 5.0),  # far = near + this
 }
 
-HALF_WIDTH_M = 0.6  # the cart body (agv_follower's body_half_width_m default)
+HALF_WIDTH_M = default_description().body_half_width_m  # the cart body, as the URDF has it
 _FAR_SIDE_M = 0.5  # the outermost side sets (no shift) lie this far beyond the last
 _E = ['NB', 'NM', 'NS', 'ZE', 'PS', 'PM', 'PB']
 _C = ['NB', 'NS', 'ZE', 'PS', 'PB']

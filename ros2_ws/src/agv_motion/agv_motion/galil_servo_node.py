@@ -75,12 +75,14 @@ class GalilServoNode(Node):
         now_ns = self._now_ns()
         v, w = msg.linear.x, msg.angular.z
         finite = math.isfinite(v) and math.isfinite(w)  # the servo counts and drops the rest
-        if finite and stamp_ns is not None and now_ns <= stamp_ns < now_ns + self._period_ns:
-            if self._held is None or stamp_ns >= self._held[2]:
-                self._held = (v, w, stamp_ns)
-            return
-        if finite and stamp_ns is not None and self._held and stamp_ns >= self._held[2]:
-            self._held = None  # superseded
+        held = self._held
+        if finite and stamp_ns is not None:
+            if now_ns <= stamp_ns < now_ns + self._period_ns:  # for the next tick
+                if held is None or stamp_ns >= held[2]:
+                    self._held = (v, w, stamp_ns)
+                return
+            if held is not None and stamp_ns >= held[2]:
+                self._held = None  # superseded
         self.servo.command(v, w, now_ns * 1e-9)
 
     def _tick(self) -> None:

@@ -25,6 +25,7 @@ from sensor_msgs.msg import Image
 
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_common.share import share_path
+from agv_common.stamps import stamp_ns
 from agv_common.transforms import rotation_matrix
 from agv_sim.camera import CameraConfig, CameraRenderer, Pose3D
 from agv_sim.world import load_world
@@ -86,7 +87,7 @@ class CameraSimNode(Node):
         if not _finite(msg):
             self.counts['truth_nan'] += 1
             return
-        self.truths.append((Time.from_msg(msg.header.stamp).nanoseconds, msg))
+        self.truths.append((stamp_ns(msg.header.stamp), msg))
 
     def _truth_before(self, now_ns: int) -> Odometry | None:
         return next((m for t, m in reversed(self.truths) if t < now_ns), None)

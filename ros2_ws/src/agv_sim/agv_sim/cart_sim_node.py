@@ -31,12 +31,11 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from agv_common.config import param
-from agv_common.errors import ConfigError
 from agv_common.msgtypes import import_message
 from agv_common.ros import DiagnosticsPublisher, declare_config, node_main
 from agv_common.share import share_path
 from agv_common.transforms import quaternion_from_rpy
-from agv_sim.lockstep import LockstepGate, parse_lockstep
+from agv_sim.lockstep import LockstepGate, parse_lockstep, parse_start_inputs
 from agv_sim.sim import SimConfig, Simulation
 from agv_sim.world import load_world
 
@@ -81,18 +80,6 @@ class CartSimConfig:
     sim: SimConfig = field(default_factory=SimConfig)
 
 
-def _parse_start_inputs(entries: list[str]) -> list[tuple[str, str]]:
-    """``['odom line_tracker', ...]`` -> (topic, node) pairs; ConfigError names a bad entry."""
-    out = []
-    for i, entry in enumerate(entries):
-        parts = entry.split()
-        if len(parts) != 2:
-            msg = f"lockstep_start_inputs[{i}] = {entry!r}: expected 'TOPIC NODE'"
-            raise ConfigError(msg)
-        out.append((parts[0], parts[1]))
-    return out
-
-
 def default_world() -> Path:
     """The packaged default world file."""
     return share_path('agv_sim', 'config', 'straight.world.yaml')
@@ -117,7 +104,7 @@ class CartSimNode(Node):
         self.gate = LockstepGate(
             parse_lockstep(self.cfg.lockstep_topics), self.cfg.lockstep_timeout_s
         )
-        self._start_inputs = _parse_start_inputs(self.cfg.lockstep_start_inputs)
+        self._start_inputs = parse_start_inputs(self.cfg.lockstep_start_inputs)
         self._started = not self.gate.topics
         self._announced = -math.inf  # wall time of the last /clock
         self._connected_since: float | None = None  # wall time the start conditions held from
@@ -193,13 +180,11 @@ class CartSimNode(Node):
             self._connected_since = None
             if now - self._wall0 < self.cfg.lockstep_start_timeout_s:
                 return False
+            self.get_logger().warning(f'lockstep starts without (publisher or reader) {missing}')
         else:
-            if self._connected_since is None:
-                self._connected_since = now
+            self._connected_since = self._connected_since or now
             if now - self._connected_since < self.cfg.lockstep_start_settle_s:
                 return False
-        if missing:
-            self.get_logger().warning(f'lockstep starts without (publisher or reader) {missing}')
         # Nothing has happened before the first step: every participant has answered t = 0.
         for t in self.gate.topics:
             self.gate.heard(t.topic, self.sim.time_s)

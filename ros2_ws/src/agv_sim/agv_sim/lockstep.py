@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from agv_common.errors import ConfigError
 
-__all__ = ['LockstepGate', 'LockstepTopic', 'parse_lockstep']
+__all__ = ['LockstepGate', 'LockstepTopic', 'parse_lockstep', 'parse_start_inputs']
 
 
 @dataclass(frozen=True)
@@ -26,14 +26,27 @@ class LockstepTopic:
     period_s: float
 
 
-def parse_lockstep(entries: list[str]) -> list[LockstepTopic]:
-    """``['odom nav_msgs/msg/Odometry 0.02', ...]`` -> topics; ConfigError names a bad entry."""
+def _fields(entries: list[str], name: str, form: str) -> list[list[str]]:
+    """Each entry split on spaces into as many fields as ``form`` names; ConfigError otherwise."""
     out = []
     for i, entry in enumerate(entries):
         parts = entry.split()
-        if len(parts) != 3:
-            msg = f"lockstep.topics[{i}] = {entry!r}: expected 'TOPIC TYPE PERIOD_S'"
+        if len(parts) != len(form.split()):
+            msg = f"{name}[{i}] = {entry!r}: expected '{form}'"
             raise ConfigError(msg)
+        out.append(parts)
+    return out
+
+
+def parse_start_inputs(entries: list[str]) -> list[tuple[str, str]]:
+    """``['odom line_tracker', ...]`` -> (topic, node) pairs; ConfigError names a bad entry."""
+    return [(t, n) for t, n in _fields(entries, 'lockstep_start_inputs', 'TOPIC NODE')]
+
+
+def parse_lockstep(entries: list[str]) -> list[LockstepTopic]:
+    """``['odom nav_msgs/msg/Odometry 0.02', ...]`` -> topics; ConfigError names a bad entry."""
+    out = []
+    for i, parts in enumerate(_fields(entries, 'lockstep.topics', 'TOPIC TYPE PERIOD_S')):
         try:
             period = float(parts[2])
         except ValueError:

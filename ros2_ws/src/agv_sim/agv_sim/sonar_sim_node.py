@@ -39,7 +39,6 @@ class SonarSimNode(Node):
         world = load_world(self.cfg.world) if self.cfg.world else None
         self.mcu = SonarMcu(self.cfg, world)
         self.server = StreamServer(self.cfg.port, self.cfg.pty)
-        self.stall = self.cfg.fault_stall
         ro = ParameterDescriptor(read_only=True)
         self.declare_parameter('bound_port', self.server.port, ro)
         self.declare_parameter('pty_path', self.server.pty_path, ro)
@@ -55,8 +54,7 @@ class SonarSimNode(Node):
         self.get_logger().info(f'serving sonar frames on {where}')
 
     def _reconfigure(self, cfg: SonarSimConfig) -> None:
-        self.cfg = cfg
-        self.stall = cfg.fault_stall  # the one live parameter: a stalled link on demand
+        self.cfg = cfg  # the one live parameter: fault_stall, a stalled link on demand
 
     def _on_truth(self, msg: Odometry) -> None:
         p = msg.pose.pose
@@ -80,7 +78,7 @@ class SonarSimNode(Node):
 
     def _advance(self, now_s: float) -> None:
         data = self.mcu.advance(now_s, self._pose_at)
-        if self.stall:
+        if self.cfg.fault_stall:
             self.mcu.counters['stalled_bytes'] += len(data)
             return
         self.server.send(data)
@@ -89,8 +87,9 @@ class SonarSimNode(Node):
         values = {'port': self.server.port, 'clients': self.server.n_clients}
         values.update(self.mcu.counters)
         values.update(self.server.counters)
-        level = DiagnosticsPublisher.WARN if self.stall else DiagnosticsPublisher.OK
-        return [('stream', level, 'stalled (fault)' if self.stall else 'serving', values)]
+        stall = self.cfg.fault_stall
+        level = DiagnosticsPublisher.WARN if stall else DiagnosticsPublisher.OK
+        return [('stream', level, 'stalled (fault)' if stall else 'serving', values)]
 
     def destroy_node(self) -> None:
         self.server.close()

@@ -12,6 +12,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from tf2_msgs.msg import TFMessage
 
+from agv_common.stamps import stamp_ns
 from agv_common.testing import ros_graph
 from agv_motion.galil_servo_node import GalilServoNode
 from agv_sim.cart_sim_node import CartSimNode
@@ -46,16 +47,12 @@ def test_galil_servo_publishes_odom_to_base_link_on_tf_with_each_odometry() -> N
         assert odom is not None and tf
         mine = [t for m in tf for t in m.transforms if t.child_frame_id == 'base_link']
         assert all(t.header.frame_id == 'odom' for t in mine)
-        t = min(mine, key=lambda t: abs(_s(t.header.stamp) - _s(odom.header.stamp)))
-        assert _s(t.header.stamp) == _s(odom.header.stamp)  # stamped as its odometry
+        t = min(mine, key=lambda t: abs(stamp_ns(t.header.stamp) - stamp_ns(odom.header.stamp)))
+        assert t.header.stamp == odom.header.stamp  # stamped as its odometry
         assert t.transform.translation.x == odom.pose.pose.position.x
         assert t.transform.translation.y == odom.pose.pose.position.y
         assert t.transform.rotation == odom.pose.pose.orientation
         assert t.transform.translation.x > 0.3  # it moved
-
-
-def _s(stamp: object) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9  # type: ignore[attr-defined]
 
 
 def test_twist_pivots_the_cart_in_place() -> None:

@@ -208,9 +208,9 @@ class FoxgloveViewNode(Node):
         return bool(self.ch[topic].has_sinks())
 
     def _log(self, topic: str, msg: Any, stamp_ns: int) -> None:
-        ch = self.ch[topic]
-        if not ch.has_sinks():
+        if not self._wanted(topic):
             return  # nobody listens: nothing to filter or encode
+        ch = self.ch[topic]
         if isinstance(msg, dict):
             ch.log(plots.finite(msg), log_time=max(0, stamp_ns))
         else:

@@ -101,11 +101,18 @@ def test_the_cart_scene_holds_footprint_cones_and_tracker() -> None:
     assert not tracker.spheres and not tracker.lines
 
 
-def test_quaternion_of_matrix_inverts_the_camera_models_matrix() -> None:
-    for tilt, yaw in [(45.0, 0.0), (30.0, 170.0), (80.0, -90.0)]:
+def test_quaternion_of_matrix_inverts_the_camera_models_matrix_with_w_not_negative() -> None:
+    from scipy.spatial.transform import Rotation
+
+    for tilt, yaw in [(45.0, 0.0), (30.0, 170.0), (80.0, -90.0), (10.0, 180.0)]:
         cam = PinholeCamera(CameraConfig(tilt_deg=tilt, yaw_deg=yaw))
         q = quaternion_from_matrix(cam.R_base_opt)
         assert_allclose(rotation_matrix(*q), cam.R_base_opt, atol=1e-12)
+        assert q[3] >= 0.0  # of q and -q, the one with w >= 0
+        ref = Rotation.from_matrix(cam.R_base_opt).as_quat()
+        assert_allclose(q, ref if ref[3] >= 0.0 else -ref, atol=1e-12)
+    turned = Rotation.from_quat([0.0, 0.0, 0.6, -0.8]).as_matrix()  # given with w < 0
+    assert_allclose(quaternion_from_matrix(turned), [0.0, 0.0, -0.6, 0.8], atol=1e-12)
 
 
 def test_frame_transforms_put_the_sensors_under_base_link_and_base_link_under_odom() -> None:
