@@ -247,7 +247,7 @@ def test_a_stalled_stream_is_reported_and_recovered(tmp_path):
         assert g.spin_until(lambda: len(got['center_left']) >= 2, 10.0)
         assert _level(latest, 'connection') in (None, Level.OK)
         sim.set_parameters([Parameter('fault_stall', value=True)])
-        assert sim.stall
+        assert sim.cfg.fault_stall
         assert g.spin_until(lambda: _level(latest, 'connection') in (Level.WARN, Level.ERROR), 10.0)
         assert g.spin_until(lambda: _level(latest, 'sonar center_left') == Level.STALE, 10.0)
         assert driver.link.counters['failures'] >= 1
