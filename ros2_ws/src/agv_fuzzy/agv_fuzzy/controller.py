@@ -7,14 +7,19 @@ supervisor (agv_follower) grades the classes instead of switching between them, 
 weighs the engines by those grades:
 
 - path curvature and speed = (1 - curve) x line_following + curve x sharp_curve;
-- each fresh echo within ``obstacle_corridor_m`` of the body's sides (one farther out is beside
-  the way the cart heads, whatever the line does beyond a corner), at the middle of the part of
-  its beam's arc that no other sonar rules out, measured from the line (its ``side``) and from
-  the body front (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and
-  a speed (weighed in by the obstacle membership). The largest shift asked that is feasible
-  (within ``max_shift_m``) wins. The sonars do not see beside the body, so a shift holds until
-  the cart has gone ``shift_hold_m`` past where its obstacle was last seen, then is let go within
-  ``shift_release_m``; a shift the other way (the next barrel of a chicane) takes over at once.
+- obstacles are placed in the line's frame (travel along it, offset from it) from the sonar
+  echoes (agv_follower.sightings): an echo within ``shift_latch_m`` of the body front joins the
+  obstacle it gates to (``sighting_gate_m``), whose centre is refitted to all its echoes and
+  remembered until the body is past it (the sonars do not see beside the body); a farther one,
+  whose side the sonars and the first frames of a curve still misjudge, counts only while
+  heard. Echoes farther than ``obstacle_corridor_m`` beside the body are beside the way the cart
+  heads (a barrel beyond a corner) and place nothing;
+- each obstacle's face, measured from the line (its ``side``) and from the body front
+  (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and a speed
+  (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``) is held
+  while the body is abreast of the obstacle (and ``shift_margin_m`` either side); the plan
+  ramps into and out of it over ``shift_ramp_m`` and goes straight from one obstacle's shift to
+  the next (a chicane), and the followed line is shifted by the plan at the look-ahead point.
 
 The engines answer a path curvature, so the yaw rate is speed x curvature and the path does not
 change when the shared speed law (agv_follower.speed) slows the cart. Nothing raises at run
@@ -26,17 +31,27 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from agv_common.config import param
 from agv_common.share import share_path
 from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer, goal_point
+from agv_follower.sightings import Heard, Sighting, fuse, to_line_frame
 from agv_fuzzy.engine import Engine
 from agv_fuzzy.errors import FuzzyError
 from agv_fuzzy.rulebase import load_rulebase
 
-__all__ = ['ControllerConfig', 'FuzzyLaw', 'default_rules_dir', 'load_engines', 'lookahead_offset']
+__all__ = [
+    'ControllerConfig',
+    'FuzzyLaw',
+    'Pass',
+    'default_rules_dir',
+    'load_engines',
+    'lookahead_offset',
+    'planned_shift',
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,7 +66,7 @@ class ControllerConfig(FollowerConfig):
         live=True,
     )
     max_shift_m: float = param(
-        0.7,
+        0.6,
         'the followed line is shifted at most this far for an obstacle [m]',
         0.0,
         3.0,
@@ -64,15 +79,40 @@ class ControllerConfig(FollowerConfig):
         0.0,
         5.0,
     )
-    shift_hold_m: float = param(
-        2.9,
-        'a shift holds until the cart has gone this far past where its obstacle was last seen '
-        "ahead of the body front: the body's length and a margin [m]",
+    shift_latch_m: float = param(
+        2.0,
+        'an echo this near the body front is remembered until the body is past it (the sonars '
+        'do not see beside the body); a farther one, whose side the sonars and the first frames '
+        'of a curve still misjudge, counts only while it is heard [m]',
         0.0,
         20.0,
     )
-    shift_release_m: float = param(
-        1.0, 'then it is let go within this travel (max_shift_m per this) [m]', 0.01, 20.0
+    sighting_gate_m: float = param(
+        0.6,
+        'an echo within this of a remembered obstacle (along and across the line) is that '
+        'obstacle heard again [m]',
+        0.05,
+        5.0,
+    )
+    shift_ramp_m: float = param(
+        3.0,
+        "the planned offset from the line ramps to an obstacle's shift over this travel, and "
+        "straight from one obstacle's shift to the next where they are closer than twice it [m]",
+        0.1,
+        20.0,
+    )
+    obstacle_radius_m: float = param(
+        0.3,
+        'obstacles are taken to be round, of this radius: the echoes of one fix its centre [m]',
+        0.0,
+        5.0,
+    )
+    shift_margin_m: float = param(
+        0.2,
+        "an obstacle's shift is held from this far before the body front reaches it until "
+        'this far after the body rear has passed it [m]',
+        0.0,
+        5.0,
     )
     rules_dir: str = param('', 'directory of rule files; empty = this package config dir')
     line_rules: str = param('line_following.rules.yaml', 'line-following rule base (.yaml/.fis)')
@@ -128,6 +168,45 @@ def lookahead_offset(line: LineSample, shift_m: float, lookahead_m: float) -> fl
 _SHIFT_SLACK_M = 0.05  # a shift this much beyond max_shift_m is still taken (clipped)
 
 
+class Pass(NamedTuple):
+    """One obstacle to pass: base_link's offset from the line must be ``shift_m`` (+ = left)
+    while its travel is within [start_m, end_m]."""
+
+    start_m: float
+    end_m: float
+    shift_m: float
+
+
+def planned_shift(passes: list[Pass], at_m: float, ramp_m: float) -> float:
+    """The planned offset from the line at travel ``at_m``: each pass's shift over its
+    stretch, a ramp of ``ramp_m`` into and out of it, and a straight line from one pass to
+    the next where the gap between them is shorter than two ramps. Passes the same way that
+    overlap hold the larger shift over both; of passes the opposite way, the first holds to
+    its end (the braking law stops the cart where no way is left)."""
+    stretches: list[Pass] = []
+    for q in sorted(passes):
+        last = stretches[-1] if stretches else None
+        if last is None or q.start_m > last.end_m:
+            stretches.append(q)
+        elif q.shift_m * last.shift_m > 0.0:
+            big = max(q.shift_m, last.shift_m, key=abs)
+            stretches[-1] = last._replace(end_m=max(q.end_m, last.end_m), shift_m=big)
+        elif q.end_m > last.end_m:
+            stretches.append(q._replace(start_m=last.end_m + 1e-6))
+    if not stretches:
+        return 0.0
+    knots: list[tuple[float, float]] = []
+    for q in stretches:
+        if not knots or q.start_m - knots[-1][0] >= 2.0 * ramp_m:
+            if knots:
+                knots.append((knots[-1][0] + ramp_m, 0.0))
+            knots.append((q.start_m - ramp_m, 0.0))
+        knots += [(q.start_m, q.shift_m), (q.end_m, q.shift_m)]
+    knots.append((knots[-1][0] + ramp_m, 0.0))
+    xs, ys = zip(*knots, strict=True)
+    return float(np.interp(at_m, xs, ys))
+
+
 class FuzzyLaw:
     """The fuzzy controller's steering law (agv_follower.SteeringLaw)."""
 
@@ -144,9 +223,12 @@ class FuzzyLaw:
             obstacle.output_names.index('shift'),
             obstacle.output_names.index('speed'),
         )
-        self.shift_m = 0.0  # the held shift of the followed line (+ = keep left of it) [m]
+        self.shift_m = 0.0  # this step's shift of the followed line (+ = keep left of it) [m]
         self._travel_m = 0.0  # travel so far, from the speed commands [m]
-        self._release_at_m = 0.0  # travel at which the held shift's obstacle is behind the body
+        self._seen: list[Sighting] = []  # obstacles heard near, until the body is past
+        mounts = zip(cfg.sonar_x_m, cfg.sonar_y_m, cfg.sonar_yaws_rad, strict=False)
+        self._mounts = dict(zip(cfg.sonar_names, mounts, strict=False))  # Perception checks
+        self._cos_half = math.cos(0.5 * cfg.sonar_fov_rad)
         self._yaw = 0.0  # the last yaw rate this law asked for (curvature from the angle rate)
         self.counters = {'no_fire': 0, 'engine_errors': 0}
 
@@ -179,56 +261,64 @@ class FuzzyLaw:
     def _obstacle_shift(
         self, line: LineSample, p: Percept, speed_mps: float, dt_s: float
     ) -> tuple[float, float, bool]:
-        """(held shift [m], obstacle speed fraction, fired)."""
+        """(the planned shift at the look-ahead [m], obstacle speed fraction, fired)."""
         cfg = self.cfg
-        c, s = math.cos(line.angle_rad), math.sin(line.angle_rad)
-        k = line.curvature_1pm if math.isfinite(line.curvature_1pm) else 0.0
-        best, best_ahead, frac, fired = 0.0, 0.0, 1.0, True
+        self._travel_m += speed_mps * dt_s
+        travel = self._travel_m
+        radius = cfg.obstacle_radius_m
         reach = cfg.body_half_width_m + cfg.obstacle_corridor_m
-        rows = []
+        half = cfg.body_front_m + cfg.shift_margin_m  # base_link to a body end, and a margin
+        # Sightings whose obstacle the body is past are done.
+        self._seen = [q for q in self._seen if q.s_m + radius + half > travel]
+        near: list[Heard] = []
+        heard: list[Sighting] = []
         for e in p.echoes:
-            # Where along its arc the obstacle is, the sonars cannot tell: the middle of the
-            # part of the arc no other sonar rules out stands for it.
+            # Where along its arc the obstacle is, one echo cannot tell: the middle of the
+            # part of the arc no other sonar rules out stands for it until others are heard.
             arc = p.arc(e)
             ex = sum(q[0] for q in arc) / len(arc)
             ey = sum(q[1] for q in arc) / len(arc)
             if abs(ey) > reach:
                 continue  # beside the way the cart heads: it passes whatever the line does
-            dx, dy = ex - line.x_m, ey - line.y_m
-            along = dx * c + dy * s
-            side = -dx * s + dy * c - 0.5 * k * along * along  # from the arc, + = left of it
-            rows.append((side, max(0.0, ex - cfg.body_front_m)))
-        if rows:
-            try:
-                res = self._obstacle.evaluate_batch(np.array(rows)[:, self._obstacle_cols])
-            except FuzzyError:
-                self.counters['engine_errors'] += 1
-                res = None
-            if res is not None:
-                fired = bool(res.fired.all())
-                if not fired:
-                    self.counters['no_fire'] += 1
-                i_shift, i_speed = self._obstacle_outs
-                frac = float(res.outputs[:, i_speed].min())
-                # A shift beyond max_shift_m cannot pass this way (the braking law stops the
-                # cart if no way is left); of the rest, the largest keeps every body clear.
-                for (_, ahead), shift in zip(rows, res.outputs[:, i_shift], strict=True):
-                    if abs(best) < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M:
-                        best, best_ahead = float(shift), ahead
-        travel = max(0.0, speed_mps) * dt_s
-        self._travel_m += travel
-        held = self.shift_m
-        passed = self._travel_m >= self._release_at_m  # the held obstacle is behind the body
-        if best != 0.0 and (abs(best) >= abs(held) or best * held < 0.0):
-            # A larger shift the same way, or any the other way (the next barrel of a chicane):
-            # held until the body is past this obstacle.
-            held = best
-            self._release_at_m = self._travel_m + best_ahead + cfg.shift_hold_m
-        elif passed:
-            step = cfg.max_shift_m * travel / cfg.shift_release_m  # 0 within shift_release_m
-            held = math.copysign(max(abs(best), abs(held) - step), held)
-        self.shift_m = max(-cfg.max_shift_m, min(cfg.max_shift_m, held))
-        return self.shift_m, frac, fired
+            mx, my, yaw = self._mounts[e.name]
+            h = Heard(
+                *to_line_frame(line, travel, mx, my),
+                math.cos(yaw - line.angle_rad),
+                math.sin(yaw - line.angle_rad),
+                e.range_m,
+                *to_line_frame(line, travel, ex, ey),
+            )
+            if ex - cfg.body_front_m <= cfg.shift_latch_m:
+                near.append(h)
+            else:
+                heard.append(Sighting.first(h, radius))
+        if near:
+            self._seen = fuse(self._seen, near, cfg.sighting_gate_m, radius, self._cos_half)
+        faces = [q.face(radius) for q in (*self._seen, *heard)]
+        if not faces:
+            self.shift_m = 0.0
+            return 0.0, 1.0, True
+        rows = np.array([(d, max(0.0, s - travel - cfg.body_front_m)) for s, d in faces])
+        try:
+            res = self._obstacle.evaluate_batch(rows[:, self._obstacle_cols])
+        except FuzzyError:
+            self.counters['engine_errors'] += 1
+            self.shift_m = 0.0
+            return 0.0, 1.0, True
+        fired = bool(res.fired.all())
+        if not fired:
+            self.counters['no_fire'] += 1
+        i_shift, i_speed = self._obstacle_outs
+        passes = [
+            Pass(s - half, s + 2.0 * radius + half, float(shift))
+            for (s, _), shift in zip(faces, res.outputs[:, i_shift], strict=True)
+            # A shift beyond max_shift_m cannot pass this way (the braking law stops the cart
+            # if no way is left); nor does a shift of (almost) nothing.
+            if 0.01 < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M
+        ]
+        shift = planned_shift(passes, travel + cfg.lookahead_m, cfg.shift_ramp_m)
+        self.shift_m = max(-cfg.max_shift_m, min(cfg.max_shift_m, shift))
+        return self.shift_m, float(res.outputs[:, i_speed].min()), fired
 
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float

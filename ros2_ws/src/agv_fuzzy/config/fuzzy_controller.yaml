@@ -36,9 +36,12 @@ fuzzy_controller:
     # steering law
     lookahead_m: 1.5
     obstacle_corridor_m: 0.6  # echoes farther beside the body ask for no shift
-    max_shift_m: 0.7          # a body 0.6 m wide stays 0.2 m inside a 1.5 m lane
-    shift_hold_m: 2.9
-    shift_release_m: 1.0
+    max_shift_m: 0.6          # a body 1.2 m wide stays 0.3 m inside a 1.5 m lane
+    shift_latch_m: 2.0        # nearer echoes place obstacles remembered until the body is past
+    sighting_gate_m: 0.6      # an echo this near a remembered obstacle is that obstacle
+    shift_ramp_m: 3.0         # the planned offset ramps in and out over this travel
+    obstacle_radius_m: 0.3    # obstacles are fitted as circles of this radius
+    shift_margin_m: 0.2       # held this far before and after the body is abreast
     rules_dir: ''
     line_rules: line_following.rules.yaml
     curve_rules: sharp_curve.rules.yaml

@@ -15,7 +15,14 @@ from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
 from agv_follower import Follower, LineSample, Memberships, Percept, Situation
 from agv_follower.perception import Echo
-from agv_fuzzy.controller import ControllerConfig, FuzzyLaw, load_engines, lookahead_offset
+from agv_fuzzy.controller import (
+    ControllerConfig,
+    FuzzyLaw,
+    Pass,
+    load_engines,
+    lookahead_offset,
+    planned_shift,
+)
 from agv_fuzzy.design import BOUNDS, Design, load_design, rulebase_texts, set_params
 from agv_fuzzy.errors import RuleBaseError
 
@@ -99,25 +106,39 @@ def _echo(x: float, y: float) -> Echo:
     return Echo('center_right', math.hypot(x - 1.2, y), x, y)
 
 
-def test_an_echo_right_of_the_line_shifts_the_followed_line_left_and_the_shift_holds() -> None:
+def test_a_barrel_right_of_the_line_shifts_the_followed_line_left_while_the_body_passes() -> None:
     law = _law()
     m = Memberships(1.0, 0.0)
-    # A barrel surface 0.6 m right of the line, 1 m ahead of the body front.
-    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
-    assert law.shift_m == pytest.approx(0.6 - 0.6 + Design()['clearance_m'], abs=0.05)
+    # A barrel centred 0.9 m right of the line (its side 0.6 m from it): its front, which the
+    # sonar hears, 1 m ahead of the body front.
+    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.9)), m, 1.0, 0.05)
+    assert law.shift_m == pytest.approx(-0.6 + 0.6 + Design()['clearance_m'], abs=0.06)
     assert s.value > 0.0  # steer left, away from it
     assert s.speed_fraction < 1.0
     held = law.shift_m
-    for _ in range(40):  # 2 m at 1 m/s: inside shift_hold_m (+ its 1 m ahead)
+    for _ in range(40):  # 2 m at 1 m/s, unheard: the body is abreast of it
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
-    assert law.shift_m == held
-    for _ in range(60):  # then let go over shift_release_m
+    assert law.shift_m == pytest.approx(held, abs=0.02)
+    for _ in range(60):  # 3 m more: the body is past it, and so is the ramp out
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
     assert law.shift_m == 0.0
-    # The next barrel on the other side takes over at once.
-    law.steer(ON_LINE, _percept(_echo(2.2, -0.6)), m, 1.0, 0.05)
-    law.steer(ON_LINE, _percept(_echo(2.2, 0.6)), m, 1.0, 0.05)
-    assert law.shift_m < 0.0
+
+
+def test_the_plan_holds_each_pass_ramps_between_them_and_lets_go() -> None:
+    chicane = [Pass(7.5, 10.7, 0.4), Pass(13.8, 17.0, -0.5)]
+    assert planned_shift(chicane, 3.0, 3.0) == 0.0  # before the first ramp
+    assert planned_shift(chicane, 6.0, 3.0) == pytest.approx(0.2)  # half way up it
+    assert planned_shift(chicane, 9.0, 3.0) == pytest.approx(0.4)
+    # 3.1 m between them, under two ramps: straight from one shift to the other.
+    assert planned_shift(chicane, 12.25, 3.0) == pytest.approx(-0.05)
+    assert planned_shift(chicane, 15.0, 3.0) == pytest.approx(-0.5)
+    assert planned_shift(chicane, 18.5, 3.0) == pytest.approx(-0.25)
+    assert planned_shift(chicane, 20.5, 3.0) == 0.0
+    # Overlapping the same way: the larger over both; the opposite way: the first to its end.
+    assert planned_shift([Pass(1, 3, 0.4), Pass(2, 4, 0.6)], 2.5, 1.0) == pytest.approx(0.6)
+    assert planned_shift([Pass(1, 3, 0.4), Pass(2, 4, -0.6)], 2.5, 1.0) == pytest.approx(0.4)
+    assert planned_shift([Pass(1, 3, 0.4), Pass(2, 4, -0.6)], 3.5, 1.0) == pytest.approx(-0.6)
+    assert planned_shift([], 1.0, 1.0) == 0.0
 
 
 def test_an_echo_beside_the_way_the_cart_heads_asks_for_nothing() -> None:

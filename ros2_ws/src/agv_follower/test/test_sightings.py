@@ -1,0 +1,60 @@
+"""Placing an obstacle from the echoes heard on the way to it (agv_follower.sightings)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from agv_follower import LineSample
+from agv_follower.sightings import Heard, Sighting, fuse, to_line_frame
+
+COS_HALF = math.cos(0.5 * 0.5236)
+RADIUS = 0.3
+
+
+def _echo(centre: tuple[float, float], sonar: tuple[float, float], yaw: float) -> Heard:
+    """What a sonar at ``sonar`` (line frame) pointing ``yaw`` hears of a barrel at ``centre``,
+    with the middle of its arc on the beam's axis (the worst guess one echo allows)."""
+    r = math.hypot(centre[0] - sonar[0], centre[1] - sonar[1]) - RADIUS
+    c, s = math.cos(yaw), math.sin(yaw)
+    return Heard(sonar[0], sonar[1], c, s, r, sonar[0] + r * c, sonar[1] + r * s)
+
+
+def test_echoes_heard_on_the_way_find_the_centre_the_arc_middles_miss() -> None:
+    centre = (9.0, -0.9)  # a barrel 0.9 m right of the line, its side 0.6 m from it
+    seen: list[Sighting] = []
+    for k in range(20):  # the cart drives up the line from 5 m to 7 m
+        travel = 5.0 + 0.1 * k
+        for sy, yaw in ((-0.3, -0.2), (-0.6, -0.45)):  # two sonars, right of centre
+            sonar = (travel + 1.1, sy)
+            bearing = math.atan2(centre[1] - sonar[1], centre[0] - sonar[0])
+            if abs(bearing - yaw) <= 0.5 * 0.5236:  # it hears the barrel
+                seen = fuse(seen, [_echo(centre, sonar, yaw)], 0.6, RADIUS, COS_HALF)
+    assert len(seen) == 1
+    q = seen[0]
+    mids = [(h.mid_s_m, h.mid_d_m) for h in q.heard]
+    mean_mid_d = sum(d for _, d in mids) / len(mids)
+    assert abs(q.d_m - centre[1]) < 0.08
+    assert abs(q.s_m - centre[0]) < 0.15
+    assert abs(mean_mid_d - (centre[1] + RADIUS)) > 0.1  # the arc middles alone are off
+    assert q.face(RADIUS) == pytest.approx((q.s_m - RADIUS, q.d_m + RADIUS))
+
+
+def test_an_echo_far_from_every_sighting_is_another_obstacle() -> None:
+    a = _echo((9.0, -0.9), (6.1, -0.3), -0.2)
+    b = _echo((15.0, 0.8), (12.1, 0.3), 0.2)
+    seen = fuse([], [a, b], 0.6, RADIUS, COS_HALF)
+    assert len(seen) == 2
+    assert seen[0] == Sighting.first(a, RADIUS)  # one echo: the arc's middle, a radius deeper
+    assert seen[1].d_m > 0.0
+
+
+def test_a_point_of_base_link_in_the_line_frame() -> None:
+    # The line 0.5 m to the left, running along x: a point on it is 0.0 off it.
+    line = LineSample(0.0, 0.5, 0.0, 0.0, 0.0)
+    assert to_line_frame(line, 10.0, 2.0, 0.5) == pytest.approx((12.0, 0.0))
+    assert to_line_frame(line, 10.0, 0.0, 0.0) == pytest.approx((10.0, -0.5))
+    # On a left bend of 10 m radius the line at 2 m ahead has come 0.2 m left.
+    bend = line._replace(curvature_1pm=0.1)
+    assert to_line_frame(bend, 0.0, 2.0, 0.7)[1] == pytest.approx(0.0)
