@@ -31,6 +31,7 @@ __all__ = ['Heard', 'Sighting', 'fuse', 'to_line_frame']
 
 _PRIOR = 0.15  # weight of the mean of the arc middles against one echo's range residual
 _MAX_HEARD = 40  # echoes a sighting keeps (the latest): enough to fit, bounded work
+_MAX_STEP_M = 0.5  # the most a fit step moves the centre [m]
 _MAX_SIGHTINGS = 32  # obstacles remembered at once (the oldest go first): bounded work
 
 
@@ -87,6 +88,9 @@ class Sighting(NamedTuple):
             # The normal equations of [jac; prior I] step = [-res; prior (prior_c - c)].
             jtj = jac.T @ jac + _PRIOR**2 * np.eye(2)
             step = np.linalg.solve(jtj, -jac.T @ res + _PRIOR**2 * (prior - c))
+            size = float(np.hypot(*step))
+            if size > _MAX_STEP_M:  # Gauss-Newton far from the fit: no leaps
+                step *= _MAX_STEP_M / size
             c = c + step
             if float(np.hypot(*step)) < 1e-3:
                 break
@@ -103,7 +107,7 @@ def _residuals(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Heard minus expected range of a circle at ``c`` for each echo, and its gradient in c:
     to the circle's near side where the beam holds its centre's direction, else along the
-    cone's edge nearest it (where that edge misses the circle, how far it misses)."""
+    cone's edge nearest it (where that edge misses the circle, that range plus the miss)."""
     v = c - m
     dist = np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-9)
     off = np.arctan2(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0], (u * v).sum(axis=1))
@@ -115,10 +119,12 @@ def _residuals(
     perp = np.abs(cross)
     d_perp = np.sign(cross)[:, None] * np.column_stack([e[:, 1], -e[:, 0]])
     hits = perp < radius_m
-    chord = np.sqrt(np.maximum(radius_m**2 - perp**2, 1e-12))
-    res = np.where(inside, dist - radius_m - r, np.where(hits, along - chord - r, perp - radius_m))
+    # Floored near tangency, where the chord's slope grows without bound.
+    chord = np.sqrt(np.maximum(radius_m**2 - perp**2, (0.1 * radius_m) ** 2))
+    miss = along - r + (perp - radius_m)  # meets the hit branch where the edge grazes it
+    res = np.where(inside, dist - radius_m - r, np.where(hits, along - chord - r, miss))
     d_hit = e + (perp / chord)[:, None] * d_perp
-    jac = np.where(inside[:, None], v / dist[:, None], np.where(hits[:, None], d_hit, d_perp))
+    jac = np.where(inside[:, None], v / dist[:, None], np.where(hits[:, None], d_hit, e + d_perp))
     return res, jac
 
 

@@ -191,7 +191,7 @@ def planned_shift(passes: list[Pass], at_m: float, ramp_m: float) -> float:
         elif q.shift_m * last.shift_m > 0.0:
             big = max(q.shift_m, last.shift_m, key=abs)
             stretches[-1] = last._replace(end_m=max(q.end_m, last.end_m), shift_m=big)
-        elif q.end_m > last.end_m:
+        elif q.end_m > last.end_m + 1e-6:
             stretches.append(q._replace(start_m=last.end_m + 1e-6))
     if not stretches:
         return 0.0
@@ -268,7 +268,9 @@ class FuzzyLaw:
         radius = cfg.obstacle_radius_m
         reach = cfg.body_half_width_m + cfg.obstacle_corridor_m
         half = cfg.body_front_m + cfg.shift_margin_m  # base_link to a body end, and a margin
-        # Sightings whose obstacle the body is past are done.
+        # An obstacle the body is past (and the margin) is let go, though the plan at the
+        # look-ahead point may still be ramping out of it: the cart is then free to head for
+        # the next one (measured: a chicane's barrels 6.3 m apart leave no time to ramp out).
         self._seen = [q for q in self._seen if q.s_m + radius + half > travel]
         near: list[Heard] = []
         heard: list[Sighting] = []

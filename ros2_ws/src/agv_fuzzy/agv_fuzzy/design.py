@@ -13,11 +13,12 @@ files it finds best. Every parameter has its bounds here.
   the mixes tune it; the speed consequent falls with |i|.
 - **sharp_curve**: the same on ``error`` and the line ``angle``, with its own sets, mixes and
   speeds; the supervisor's curve membership blends it with line_following.
-- **obstacle_avoidance**: an echo's ``side`` (its lateral position from the line [m], + left)
-  and ``ahead`` (its gap ahead of the body front [m]) to a ``shift`` of the followed line [m] and
-  a ``speed`` fraction. A side set at n asks for the shift that keeps ``clearance_m`` between
-  the body side and the echo, away from the line's nearer side (an echo on the line: left);
-  the outermost sets, beyond, ask for nothing.
+- **obstacle_avoidance**: an obstacle face's ``side`` (its lateral position from the line [m],
+  + left; the fuzzy law places obstacles from their echoes) and ``ahead`` (its gap ahead of the
+  body front [m]) to a ``shift`` of the followed line [m] and a ``speed`` fraction. A side set
+  at n asks for the shift that keeps ``clearance_m`` between the body side and the face, away
+  from the line's nearer side (a face on the line: left); the outermost sets, beyond, ask for
+  nothing.
 """
 
 from __future__ import annotations

@@ -119,7 +119,7 @@ def test_a_barrel_right_of_the_line_shifts_the_followed_line_left_while_the_body
     for _ in range(40):  # 2 m at 1 m/s, unheard: the body is abreast of it
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
     assert law.shift_m == pytest.approx(held, abs=0.02)
-    for _ in range(60):  # 3 m more: the body is past it, and so is the ramp out
+    for _ in range(60):  # 3 m more: the body is past it, and it is let go
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
     assert law.shift_m == 0.0
 
