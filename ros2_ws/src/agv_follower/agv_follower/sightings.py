@@ -75,16 +75,15 @@ class Sighting(NamedTuple):
         d = self.d_m - math.copysign(min(radius_m, abs(self.d_m)), self.d_m)
         return self.s_m - radius_m, d
 
-    def fit(self, radius_m: float, cos_half: float, steps: int = 4) -> Sighting:
+    def fit(self, radius_m: float, half_fov_rad: float, steps: int = 4) -> Sighting:
         """The centre that best explains every echo (see the module's docstring), from the
         last one (a new echo moves it little)."""
         h = np.array(self.heard)
         m, u, r = h[:, 0:2], h[:, 2:4], h[:, 4]
-        half = math.acos(max(-1.0, min(1.0, cos_half)))
         prior = h[:, 5:7].mean(axis=0) + radius_m * u.mean(axis=0)
         c = np.array([self.s_m, self.d_m])
         for _ in range(steps):
-            res, jac = _residuals(c, m, u, r, radius_m, half)
+            res, jac = _residuals(c, m, u, r, radius_m, half_fov_rad)
             # The normal equations of [jac; prior I] step = [-res; prior (prior_c - c)].
             jtj = jac.T @ jac + _PRIOR**2 * np.eye(2)
             step = np.linalg.solve(jtj, -jac.T @ res + _PRIOR**2 * (prior - c))
@@ -129,7 +128,7 @@ def _residuals(
 
 
 def fuse(
-    seen: list[Sighting], heard: list[Heard], gate_m: float, radius_m: float, cos_half: float
+    seen: list[Sighting], heard: list[Heard], gate_m: float, radius_m: float, half_fov_rad: float
 ) -> list[Sighting]:
     """``seen`` with each of ``heard``: added to the sighting whose face is nearest its arc's
     middle within ``gate_m``, else a new sighting (at most ``_MAX_SIGHTINGS``: the oldest go);
@@ -149,5 +148,5 @@ def fuse(
             q = seen[best_i]
             seen[best_i] = q._replace(heard=(*q.heard[-_MAX_HEARD + 1 :], h))
             touched.add(best_i)
-    seen = [q.fit(radius_m, cos_half) if i in touched else q for i, q in enumerate(seen)]
+    seen = [q.fit(radius_m, half_fov_rad) if i in touched else q for i, q in enumerate(seen)]
     return seen[-_MAX_SIGHTINGS:]

@@ -9,7 +9,7 @@ import pytest
 from agv_follower import LineSample
 from agv_follower.sightings import Heard, Sighting, fuse, to_line_frame
 
-COS_HALF = math.cos(0.5 * 0.5236)
+HALF_FOV = 0.5 * 0.5236
 RADIUS = 0.3
 
 
@@ -29,8 +29,8 @@ def test_echoes_heard_on_the_way_find_the_centre_the_arc_middles_miss() -> None:
         for sy, yaw in ((-0.3, -0.2), (-0.6, -0.45)):  # two sonars, right of centre
             sonar = (travel + 1.1, sy)
             bearing = math.atan2(centre[1] - sonar[1], centre[0] - sonar[0])
-            if abs(bearing - yaw) <= 0.5 * 0.5236:  # it hears the barrel
-                seen = fuse(seen, [_echo(centre, sonar, yaw)], 0.6, RADIUS, COS_HALF)
+            if abs(bearing - yaw) <= HALF_FOV:  # it hears the barrel
+                seen = fuse(seen, [_echo(centre, sonar, yaw)], 0.6, RADIUS, HALF_FOV)
     assert len(seen) == 1
     q = seen[0]
     mids = [(h.mid_s_m, h.mid_d_m) for h in q.heard]
@@ -44,7 +44,7 @@ def test_echoes_heard_on_the_way_find_the_centre_the_arc_middles_miss() -> None:
 def test_an_echo_far_from_every_sighting_is_another_obstacle() -> None:
     a = _echo((9.0, -0.9), (6.1, -0.3), -0.2)
     b = _echo((15.0, 0.8), (12.1, 0.3), 0.2)
-    seen = fuse([], [a, b], 0.6, RADIUS, COS_HALF)
+    seen = fuse([], [a, b], 0.6, RADIUS, HALF_FOV)
     assert len(seen) == 2
     assert seen[0] == Sighting.first(a, RADIUS)  # one echo: the arc's middle, a radius deeper
     assert seen[1].d_m > 0.0

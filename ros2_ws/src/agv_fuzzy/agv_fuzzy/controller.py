@@ -228,7 +228,7 @@ class FuzzyLaw:
         self._seen: list[Sighting] = []  # obstacles heard near, until the body is past
         mounts = zip(cfg.sonar_x_m, cfg.sonar_y_m, cfg.sonar_yaws_rad, strict=False)
         self._mounts = dict(zip(cfg.sonar_names, mounts, strict=False))  # Perception checks
-        self._cos_half = math.cos(0.5 * cfg.sonar_fov_rad)
+        self._half_fov = 0.5 * cfg.sonar_fov_rad
         self._yaw = 0.0  # the last yaw rate this law asked for (curvature from the angle rate)
         self.counters = {'no_fire': 0, 'engine_errors': 0}
 
@@ -273,7 +273,7 @@ class FuzzyLaw:
         # the next one (measured: a chicane's barrels 6.3 m apart leave no time to ramp out).
         self._seen = [q for q in self._seen if q.s_m + radius + half > travel]
         near: list[Heard] = []
-        heard: list[Sighting] = []
+        far: list[Sighting] = []  # this step's only
         for e in p.echoes:
             # Where along its arc the obstacle is, one echo cannot tell: the middle of the
             # part of the arc no other sonar rules out stands for it until others are heard.
@@ -293,10 +293,10 @@ class FuzzyLaw:
             if ex - cfg.body_front_m <= cfg.shift_latch_m:
                 near.append(h)
             else:
-                heard.append(Sighting.first(h, radius))
+                far.append(Sighting.first(h, radius))
         if near:
-            self._seen = fuse(self._seen, near, cfg.sighting_gate_m, radius, self._cos_half)
-        faces = [q.face(radius) for q in (*self._seen, *heard)]
+            self._seen = fuse(self._seen, near, cfg.sighting_gate_m, radius, self._half_fov)
+        faces = [q.face(radius) for q in (*self._seen, *far)]
         if not faces:
             self.shift_m = 0.0
             return 0.0, 1.0, True
