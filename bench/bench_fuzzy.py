@@ -1,4 +1,5 @@
-"""Fuzzy engine against skfuzzy ControlSystemSimulation in the same run, and the node step time.
+"""Fuzzy engine against skfuzzy ControlSystemSimulation in the same run, and the node step time
+(the controller node fed window points and echoes as the tracker and the sonar driver send them).
 
 Rule base: the shipped line-following base (2 inputs x 7 sets, 49 rules, 101-point universes),
 the case issue 4 measured at about 49 ms per ``compute()``.
@@ -12,6 +13,7 @@ import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from figures import Figure
@@ -79,7 +81,7 @@ def _node_figures() -> Iterator[Figure]:
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import Point32, PolygonStamped
     from rclpy.context import Context
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Range
@@ -92,7 +94,8 @@ def _node_figures() -> Iterator[Figure]:
     ex = make_executor(ctx)
     node = FuzzyControllerNode(context=ctx)
     probe = rclpy.create_node('bench_probe', context=ctx)
-    pose = probe.create_publisher(PoseStamped, 'line/pose', 10)
+    # The tracker's three window points (line_input chord, the default): the law runs each step.
+    points = probe.create_publisher(PolygonStamped, 'line/points', 10)
     sonars = [
         probe.create_publisher(Range, f'sonar/{n}', qos_profile_sensor_data)
         for n in node.cfg.sonar_names
@@ -102,17 +105,25 @@ def _node_figures() -> Iterator[Figure]:
     def tick() -> None:
         k[0] += 1
         stamp = probe.get_clock().now().to_msg()
-        m = PoseStamped()
+        m = PolygonStamped()
         m.header.stamp = stamp
-        m.pose.position.y = 0.3 * math.sin(k[0] / 10.0)
-        m.pose.orientation.w = 1.0
-        pose.publish(m)
+        y = 0.3 * math.sin(k[0] / 10.0)
+        m.polygon.points = [Point32(x=x, y=y + 0.05 * x) for x in (1.0, 1.6, 2.2)]
+        points.publish(m)
         for i, pub in enumerate(sonars):
             r = Range()
             r.header.stamp = stamp
             r.range = 2.0 + i * 0.5 if k[0] % 40 < 20 else math.inf
             pub.publish(r)
 
+    steered = [0]
+    law_steer = node.core.law.steer
+
+    def counted(*args: Any) -> Any:
+        steered[0] += 1
+        return law_steer(*args)
+
+    node.core.law.steer = counted  # type: ignore[method-assign]
     probe.create_timer(0.05, tick)
     ex.add_node(node)
     ex.add_node(probe)
@@ -131,6 +142,7 @@ def _node_figures() -> Iterator[Figure]:
     yield Figure('fuzzy.node_step_median_us', times[len(times) // 2] * 1e6, 'us')
     yield Figure('fuzzy.node_step_p95_us', times[int(0.95 * (len(times) - 1))] * 1e6, 'us')
     yield Figure('fuzzy.node_steps_measured', float(len(times)), 'steps')
+    yield Figure('fuzzy.node_steps_steered', float(steered[0]), 'steps')  # the law ran
 
 
 def run() -> Iterator[Figure]:

@@ -73,17 +73,23 @@ def test_lockstep_runs_with_the_same_course_controller_and_seed_give_the_same_me
 def test_a_run_in_separate_processes_reproduces_the_run_in_process(two_runs, course, tmp_path):
     """The same course, controller and seed as processes (the source tree's nodes, one per
     process): the same start and outcome, every metric within agv_eval.agreement's tolerance,
-    and the same first commands (later a link outside the lockstep, the sonar's serial bytes or a
-    late Galil command, may deliver a moment later and the runs part by a sample)."""
+    and the same first commands at the same instants."""
     ref = two_runs[0]
     proc = run_processes(
         course, 'fuzzy', seed=3, out_dir=tmp_path, launcher='python', wall_timeout_s=180.0
     )
     assert disagreements(ref.metrics, proc.metrics) == []
-    # The first commands are the same (the camera, the tracker and the controller answer each
-    # instant before the simulator moves on; the ramp is below the blind-speed cap, so when the
-    # sonar's first bytes arrive does not matter yet); the log's receipt times are not stepped.
-    np.testing.assert_allclose(proc.log.cmd[:5, 1:], ref.log.cmd[:5, 1:], rtol=0.0, atol=1e-9)
+    # The camera, the tracker and the controller answer each instant before the simulator moves
+    # on: the first commands are on the same speed ramp (below the blind-speed cap, so when the
+    # sonar's first bytes arrive does not matter yet), and the first (the cart has not moved)
+    # is the same to the bit. The log's receipt times (column 0) are not stepped.
+    np.testing.assert_array_equal(proc.log.cmd[:5, 1], ref.log.cmd[:5, 1])
+    np.testing.assert_array_equal(proc.log.cmd[0, 1:], ref.log.cmd[0, 1:])
+    # From the first command on, a Galil command that reaches the simulator a servo sample
+    # after its tick (the link the gate cannot see, agv_eval.agreement) moves the cart a little
+    # differently: the yaw commands then part by 5-10 % (4e-6 and 1.5e-5 rad/s seen, once in 8
+    # runs). A frame out of step would part them by 50-100 %: each doubles the last.
+    np.testing.assert_allclose(proc.log.cmd[1:5, 2], ref.log.cmd[1:5, 2], rtol=0.25, atol=0.0)
 
 
 def test_a_twist_graph_drives_as_the_default_twist_stamped_one(two_runs, course):

@@ -10,15 +10,74 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from functools import partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
 
 from agv_common.errors import ConfigError
 from agv_follower.config import FollowerConfig
 
-__all__ = ['Arc', 'Echo', 'LineSample', 'Percept', 'Perception', 'chord_sample', 'goal_point']
+__all__ = ['Echo', 'LineSample', 'Percept', 'Perception', 'chord_sample', 'goal_point']
 
 _ARC_TOLERANCE_M = 0.15  # range noise and the beam's own spread
+
+
+def _arc_middles_py(
+    mounts: Any,
+    ranges: Any,
+    neighbours: Any,
+    dirs: Any,
+    cos_half: float,
+    tolerance_m: float,
+    out: Any,
+) -> None:
+    """For each beam i with a finite range (mount row x, y, cos, sin): the mean of the points
+    of its arc (the axis turned by each of ``dirs``) that no neighbouring beam rules out, into
+    ``out[i]`` (the axis point where all are). A neighbour that heard farther, or nothing (inf),
+    rules out the points inside its cone: it would have heard them."""
+    for i in range(ranges.size):
+        if not math.isfinite(ranges[i]):
+            continue
+        mx, my, c, s = mounts[i, 0], mounts[i, 1], mounts[i, 2], mounts[i, 3]
+        sx, sy, n = 0.0, 0.0, 0
+        for a in range(dirs.shape[0]):
+            dc, ds = dirs[a, 0], dirs[a, 1]
+            ux, uy = c * dc - s * ds, s * dc + c * ds  # the beam axis turned by the step
+            px, py = mx + ranges[i] * ux, my + ranges[i] * uy
+            kept = True
+            for j in range(ranges.size):
+                r = ranges[j]
+                if not neighbours[i, j] or math.isnan(r):
+                    continue
+                dx, dy = px - mounts[j, 0], py - mounts[j, 1]
+                dist = math.hypot(dx, dy)
+                if (
+                    r > dist + tolerance_m
+                    and dx * mounts[j, 2] + dy * mounts[j, 3] >= cos_half * dist
+                ):
+                    kept = False
+                    break
+            if kept:
+                sx, sy, n = sx + px, sy + py, n + 1
+        if n:
+            out[i, 0], out[i, 1] = sx / n, sy / n
+        else:
+            out[i, 0], out[i, 1] = mx + ranges[i] * c, my + ranges[i] * s
+
+
+_kernel: Any = None
+
+
+def _arc_middles_kernel() -> Any:
+    """``_arc_middles_py`` compiled (numba, cached on disk) at the first ask, so a law that never
+    asks (the baselines) never loads numba. No fastmath: the same numbers as the Python loop."""
+    global _kernel
+    if _kernel is None:
+        import numba
+
+        _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_arc_middles_py)
+    return _kernel
 
 
 class LineSample(NamedTuple):
@@ -43,11 +102,8 @@ class Echo(NamedTuple):
     y_m: float
 
 
-Arc = tuple[tuple[float, float], ...]
-
-
-def _on_axis(e: Echo) -> Arc:
-    return ((e.x_m, e.y_m),)
+def _on_axis(e: Echo) -> tuple[float, float]:
+    return e.x_m, e.y_m
 
 
 class Percept(NamedTuple):
@@ -59,10 +115,11 @@ class Percept(NamedTuple):
     path_gap_m: float  # gap from the body front to the nearest echo in the path [m], inf
     # (any echo nearer than contact_stop_m counts as in the path)
     blind: bool  # some sonar is stale or silent (none heard yet counts)
-    # Where along its beam's arc an echo's obstacle may be: the points no other sonar
-    # contradicts (inside another beam, nearer than its echo, it would have been heard there).
-    # Computed on demand: only a law that places obstacles asks.
-    arc: Callable[[Echo], Arc] = _on_axis
+    # Where along its beam's arc an echo's obstacle is likeliest: the middle (base_link, m) of
+    # the part of the arc no other sonar contradicts (inside another beam, nearer than its
+    # echo, it would have been heard there). Computed on demand: only a law that places
+    # obstacles asks.
+    arc_middle: Callable[[Echo], tuple[float, float]] = _on_axis
 
 
 def chord_sample(points: list[tuple[float, float]], stamp_s: float) -> LineSample | None:
@@ -126,13 +183,17 @@ class Perception:
         }
         half = 0.5 * cfg.sonar_fov_rad
         self._cos_half = math.cos(half)
-        self._arc_dirs = [(math.cos(half * k / 3), math.sin(half * k / 3)) for k in range(-3, 4)]
+        self._arc_dirs = np.array(
+            [(math.cos(half * k / 3), math.sin(half * k / 3)) for k in range(-3, 4)]
+        )
+        self._index = {name: i for i, name in enumerate(self._mounts)}
+        self._mount_rows = np.array(list(self._mounts.values()), dtype=float).reshape(-1, 4)
         # Only beams pointing within two cone widths of each other can rule out each other's
         # arcs at the ranges that matter.
         yaw = dict(zip(cfg.sonar_names, cfg.sonar_yaws_rad, strict=False))
-        self._neighbours = {
-            a: [b for b in yaw if b != a and abs(yaw[a] - yaw[b]) <= 4.0 * half] for a in yaw
-        }
+        yaws = np.array([yaw[n] for n in self._index], dtype=float)
+        self._neighbours = np.abs(yaws[:, None] - yaws[None, :]) <= 4.0 * half
+        np.fill_diagonal(self._neighbours, False)
         self._ranges: dict[str, tuple[float, float]] = {}  # name -> (range m, stamp s)
         self._line: LineSample | None = None
         self._angle_rate = 0.0
@@ -174,22 +235,24 @@ class Perception:
         self._ranges[name] = (max(range_m, 0.0), stamp_s)
         return True
 
-    def _arc(self, e: Echo, heard: dict[str, float]) -> Arc:
-        mx, my, c, s = self._mounts[e.name]
-        others = [(self._mounts[n], heard[n]) for n in self._neighbours[e.name] if n in heard]
-        out = []
-        for dc, ds in self._arc_dirs:
-            ux, uy = c * dc - s * ds, s * dc + c * ds  # the beam axis turned by the step
-            px, py = mx + e.range_m * ux, my + e.range_m * uy
-            for (ox, oy, oc, os_), r in others:
-                dx, dy = px - ox, py - oy
-                dist = math.hypot(dx, dy)
-                # Inside that beam, nearer than its echo: it would have been heard there.
-                if r > dist + _ARC_TOLERANCE_M and dx * oc + dy * os_ >= self._cos_half * dist:
-                    break
-            else:
-                out.append((px, py))
-        return tuple(out) or _on_axis(e)
+    def _arc_middles(self, ranges: NDArray[np.float64]) -> Callable[[Echo], tuple[float, float]]:
+        """Each echo's arc middle for these ranges (NaN = not fresh), for every beam at the
+        first ask: one compiled pass of about 3 us, where the same loops in Python took 20 us
+        an echo (with six echoes, most of the fuzzy controller's step)."""
+        done: list[list[list[float]]] = []
+
+        def arc_middle(e: Echo) -> tuple[float, float]:
+            if not done:
+                out = np.empty((len(self._index), 2))
+                _arc_middles_kernel()(
+                    self._mount_rows, ranges, self._neighbours, self._arc_dirs,
+                    self._cos_half, _ARC_TOLERANCE_M, out,
+                )  # fmt: skip
+                done.append(out.tolist())
+            x, y = done[0][self._index[e.name]]
+            return x, y
+
+        return arc_middle
 
     def observe(self, now_s: float) -> Percept:
         cfg = self.cfg
@@ -221,7 +284,10 @@ class Perception:
                 gap = min(gap, e.range_m)
         if blind:
             self.counters['stale_sonar_steps'] += 1
-        heard = {n: r for n, (r, t) in self._ranges.items() if now_s - t <= cfg.sonar_timeout_s}
+        heard = np.full(len(self._index), math.nan)  # fresh ranges (inf: nothing in the cone)
+        for name, (r, t) in self._ranges.items():
+            if now_s - t <= cfg.sonar_timeout_s:
+                heard[self._index[name]] = r
         return Percept(
             line if fresh else None,
             0.0 if fresh else lost_for,
@@ -230,5 +296,5 @@ class Perception:
             nearest,
             gap,
             blind,
-            partial(self._arc, heard=heard),
+            self._arc_middles(heard),
         )

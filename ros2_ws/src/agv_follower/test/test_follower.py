@@ -116,9 +116,9 @@ def test_echoes_are_points_in_base_link_and_only_those_ahead_in_the_path_close_i
     assert p.observe(0.0).path_gap_m == pytest.approx(0.2)
     p.on_range('left_corner', 0.3, 0.0)
     # The right-hand centre sonar hears nothing within its cone: the left one's echo cannot lie
-    # on the right part of its arc.
-    arc = seen.arc(by['center_left'])
-    assert arc and min(y for _, y in arc) > -0.3
+    # on the right part of its arc, so the arc's middle lies left of the beam's axis.
+    _, mid_y = seen.arc_middle(by['center_left'])
+    assert 0.12 < mid_y < 0.12 + 2.0 * math.tan(0.5 * FollowerConfig().sonar_fov_rad)
     p.on_range('center_left', -math.inf, 0.1)  # REP-117 too close: 0 m
     assert p.observe(0.1).path_gap_m == 0.0
 

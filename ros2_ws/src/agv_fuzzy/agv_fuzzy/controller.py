@@ -277,9 +277,7 @@ class FuzzyLaw:
         for e in p.echoes:
             # Where along its arc the obstacle is, one echo cannot tell: the middle of the
             # part of the arc no other sonar rules out stands for it until others are heard.
-            arc = p.arc(e)
-            ex = sum(q[0] for q in arc) / len(arc)
-            ey = sum(q[1] for q in arc) / len(arc)
+            ex, ey = p.arc_middle(e)
             if abs(ey) > reach:
                 continue  # beside the way the cart heads: it passes whatever the line does
             mx, my, yaw = self._mounts[e.name]
