@@ -3,8 +3,8 @@
 The shipped rule files (config/*.rules.yaml) are data an expert edits; this module is how they
 are *made*, so that the paper's proposal (learn from the runs where the controller fails) can
 tune them: ``scripts/tune`` searches the ``Design`` vector (membership-function positions, the
-consequent tables, the supervisor's class memberships and the look-ahead) and writes the rule
-files it finds best. Every parameter has its bounds here.
+consequent tables, the supervisor's class memberships, the look-ahead and how the law plans a
+pass) and writes the rule files it finds best. Every parameter has its bounds here.
 
 - **line_following**: ``error`` (line distance + lookahead x angle, shifted by the obstacle
   engine's ``shift``) and the line's ``curvature`` to a ``path_curvature`` and a ``speed``
@@ -82,6 +82,10 @@ BOUNDS: dict[str, tuple[float, float, float]] = {
     'mid_shift': (0.8, 0.0, 1.0),  # the shift asked at mid range, as a fraction of the full one
     'o_speed_near': (0.4, 0.1, 1.0),
     'o_speed_mid': (0.7, 0.2, 1.0),
+    # the pass the law plans from the obstacle engine's shifts (fuzzy_controller parameters)
+    'shift_ramp_m': (3.0, 1.0, 6.0),
+    'shift_margin_m': (0.2, 0.0, 0.8),
+    'shift_latch_m': (2.0, 0.5, 5.0),
     # supervisor memberships (agv_follower parameters)
     'curve_angle_low_rad': (0.5, 0.05, 0.8),
     'curve_angle_width_rad': (0.2, 0.02, 0.8),  # high = low + this
@@ -132,6 +136,9 @@ class Design:
             'curve_angle_high_rad': round(v['curve_angle_low_rad'] + v['curve_angle_width_rad'], 4),
             'obstacle_near_m': round(v['obstacle_near_m'], 4),
             'obstacle_far_m': round(v['obstacle_near_m'] + v['obstacle_width_m'], 4),
+            'shift_ramp_m': round(v['shift_ramp_m'], 4),
+            'shift_margin_m': round(v['shift_margin_m'], 4),
+            'shift_latch_m': round(v['shift_latch_m'], 4),
         }
 
 

@@ -32,6 +32,9 @@ design:
   mid_shift: 0.8
   o_speed_near: 0.4
   o_speed_mid: 0.7
+  shift_ramp_m: 3.0
+  shift_margin_m: 0.2
+  shift_latch_m: 2.0
   curve_angle_low_rad: 0.5
   curve_angle_width_rad: 0.2
   obstacle_near_m: 1.0
