@@ -13,7 +13,6 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from agv_common.errors import ConfigError
 from agv_follower.config import FollowerConfig
@@ -235,17 +234,18 @@ class Perception:
         self._ranges[name] = (max(range_m, 0.0), stamp_s)
         return True
 
-    def _arc_middles(self, ranges: NDArray[np.float64]) -> Callable[[Echo], tuple[float, float]]:
+    def _arc_middles(self, ranges: list[float]) -> Callable[[Echo], tuple[float, float]]:
         """Each echo's arc middle for these ranges (NaN = not fresh), for every beam at the
         first ask: one compiled pass of about 3 us, where the same loops in Python took 20 us
-        an echo (with six echoes, most of the fuzzy controller's step)."""
+        an echo (with six echoes, most of the fuzzy controller's step). Nothing is computed
+        for a law that never asks."""
         done: list[list[list[float]]] = []
 
         def arc_middle(e: Echo) -> tuple[float, float]:
             if not done:
                 out = np.empty((len(self._index), 2))
                 _arc_middles_kernel()(
-                    self._mount_rows, ranges, self._neighbours, self._arc_dirs,
+                    self._mount_rows, np.array(ranges), self._neighbours, self._arc_dirs,
                     self._cos_half, _ARC_TOLERANCE_M, out,
                 )  # fmt: skip
                 done.append(out.tolist())
@@ -284,7 +284,7 @@ class Perception:
                 gap = min(gap, e.range_m)
         if blind:
             self.counters['stale_sonar_steps'] += 1
-        heard = np.full(len(self._index), math.nan)  # fresh ranges (inf: nothing in the cone)
+        heard = [math.nan] * len(self._index)  # fresh ranges (inf: nothing in the cone)
         for name, (r, t) in self._ranges.items():
             if now_s - t <= cfg.sonar_timeout_s:
                 heard[self._index[name]] = r
