@@ -123,6 +123,24 @@ def test_echoes_are_points_in_base_link_and_only_those_ahead_in_the_path_close_i
     assert p.observe(0.1).path_gap_m == 0.0
 
 
+def test_the_compiled_arc_middles_are_the_python_loop() -> None:
+    import numpy as np
+
+    from agv_follower.perception import _arc_middles_kernel, _arc_middles_py
+
+    p = Perception(FollowerConfig())
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        ranges = rng.uniform(0.2, 6.0, 6)
+        ranges[rng.uniform(size=6) < 0.3] = math.inf  # nothing in that cone
+        ranges[rng.uniform(size=6) < 0.15] = math.nan  # not fresh
+        args = (p._mount_rows, ranges, p._neighbours, p._arc_dirs, p._cos_half, 0.15)
+        a, b = np.full((6, 2), -1.0), np.full((6, 2), -1.0)
+        _arc_middles_kernel()(*args, a)
+        _arc_middles_py(*args, b)
+        np.testing.assert_array_equal(a, b)
+
+
 def test_mount_lists_must_match_the_names() -> None:
     with pytest.raises(ConfigError, match='sonar_x_m'):
         Perception(FollowerConfig(sonar_names=['a', 'b']))

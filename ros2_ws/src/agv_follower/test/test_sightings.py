@@ -58,3 +58,19 @@ def test_a_point_of_base_link_in_the_line_frame() -> None:
     # On a left bend of 10 m radius the line at 2 m ahead has come 0.2 m left.
     bend = line._replace(curvature_1pm=0.1)
     assert to_line_frame(bend, 0.0, 2.0, 0.7)[1] == pytest.approx(0.0)
+
+
+def test_the_compiled_fit_is_the_python_loop() -> None:
+    import numpy as np
+
+    from agv_follower.sightings import _fit_kernel, _fit_py
+
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 7, 40):
+        sonar = np.column_stack([rng.uniform(0.0, 6.0, n), rng.uniform(-0.5, 0.5, n)])
+        yaw = rng.uniform(-1.0, 1.0, n)
+        r = rng.uniform(0.5, 5.0, n)
+        u = np.column_stack([np.cos(yaw), np.sin(yaw)])
+        heard = np.column_stack([sonar, u, r, sonar + r[:, None] * u])
+        args = (heard, 8.0, -0.5, RADIUS, HALF_FOV, 4, 0.15, 0.5)
+        assert _fit_kernel()(*args) == pytest.approx(_fit_py(*args), abs=1e-12)
