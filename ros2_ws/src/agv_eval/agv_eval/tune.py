@@ -184,6 +184,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.resume and state.is_file():
         es = pickle.loads(state.read_bytes())
         history = json.loads(hist_file.read_text())
+        if len(keys) != es.N or (history and set(history[0]['designs'][0]) != set(keys)):
+            print(
+                f'tune: {state} searched {es.N} design parameters, this design vector has '
+                f'{len(keys)}: start a new run (another --out) instead of --resume',
+                file=sys.stderr,
+            )
+            return 2
         print(f'tune: resuming after generation {len(history)}', file=sys.stderr)
     else:
         x0 = [(start[k] - lo[i]) / (hi[i] - lo[i]) for i, k in enumerate(keys)]

@@ -73,7 +73,7 @@ def test_lockstep_runs_with_the_same_course_controller_and_seed_give_the_same_me
 def test_a_run_in_separate_processes_reproduces_the_run_in_process(two_runs, course, tmp_path):
     """The same course, controller and seed as processes (the source tree's nodes, one per
     process): the same start and outcome, every metric within agv_eval.agreement's tolerance,
-    and the same first commands at the same instants."""
+    the same first command, the same speed ramp, and yaw commands within 25 % after it."""
     ref = two_runs[0]
     proc = run_processes(
         course, 'fuzzy', seed=3, out_dir=tmp_path, launcher='python', wall_timeout_s=180.0

@@ -57,6 +57,18 @@ def test_a_runs_overrides_point_at_its_own_files() -> None:
     hash(spec)  # specs key the sweep's results
 
 
+def test_a_checkpoint_of_another_design_vector_is_refused(tmp_path: Path, capsys) -> None:
+    import pickle
+
+    import cma
+
+    es = cma.CMAEvolutionStrategy([0.5] * 36, 0.1, {'verbose': -9})  # before the pass planning
+    (tmp_path / 'state.pkl').write_bytes(pickle.dumps(es))
+    (tmp_path / 'history.json').write_text('[]')
+    assert main(['--resume', '--out', str(tmp_path)]) == 2
+    assert 'searched 36 design parameters' in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_a_tiny_tuning_run_checkpoints_resumes_and_validates(tmp_path: Path) -> None:
     train = tmp_path / 'train_bend.yaml'

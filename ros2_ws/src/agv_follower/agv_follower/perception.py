@@ -68,14 +68,27 @@ def _arc_middles_py(
 _kernel: Any = None
 
 
+def compile_arc_kernel() -> None:
+    """Compile (or load from numba's cache) the arc kernel, so no control step waits for it: a
+    law that asks for arcs calls this while it starts (the baselines never load numba)."""
+    _arc_middles_kernel()
+
+
 def _arc_middles_kernel() -> Any:
-    """``_arc_middles_py`` compiled (numba, cached on disk) at the first ask, so a law that never
-    asks (the baselines) never loads numba. No fastmath: the same numbers as the Python loop."""
+    """``_arc_middles_py`` compiled (numba, cached on disk; no fastmath: the same numbers as the
+    Python loop), or that loop itself where numba is missing."""
     global _kernel
     if _kernel is None:
-        import numba
-
-        _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_arc_middles_py)
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is a dependency; run slowly without it
+            _kernel = _arc_middles_py
+        else:
+            _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_arc_middles_py)
+            one = np.zeros((1, 4))
+            _kernel(
+                one, np.ones(1), np.zeros((1, 1), np.bool_), np.zeros((1, 2)), 1.0, 0.1, one[:, :2]
+            )
     return _kernel
 
 
@@ -243,14 +256,15 @@ class Perception:
 
         def arc_middle(e: Echo) -> tuple[float, float]:
             if not done:
-                out = np.empty((len(self._index), 2))
+                out = np.full((len(self._index), 2), math.nan)
                 _arc_middles_kernel()(
                     self._mount_rows, np.array(ranges), self._neighbours, self._arc_dirs,
                     self._cos_half, _ARC_TOLERANCE_M, out,
                 )  # fmt: skip
                 done.append(out.tolist())
             x, y = done[0][self._index[e.name]]
-            return x, y
+            # An echo of another step (its sonar not fresh in this one): its own axis point.
+            return (x, y) if math.isfinite(x) and math.isfinite(y) else _on_axis(e)
 
         return arc_middle
 
@@ -285,9 +299,9 @@ class Perception:
         if blind:
             self.counters['stale_sonar_steps'] += 1
         heard = [math.nan] * len(self._index)  # fresh ranges (inf: nothing in the cone)
-        for name, (r, t) in self._ranges.items():
-            if now_s - t <= cfg.sonar_timeout_s:
-                heard[self._index[name]] = r
+        for name, (range_m, stamp_s) in self._ranges.items():
+            if now_s - stamp_s <= cfg.sonar_timeout_s:
+                heard[self._index[name]] = range_m
         return Percept(
             line if fresh else None,
             0.0 if fresh else lost_for,

@@ -14,12 +14,13 @@ behind).
 
 The frame is the line's: s is the travel [m] at which base_link is abreast of a point, d its
 offset from the line [m] (+ = left); echoes are placed in it through the line as the tracker
-sees it at that step (``to_line_frame``). Pure numpy, no ROS.
+sees it at that step (``to_line_frame``). No ROS; the fit is one compiled loop (numba).
 """
 
 from __future__ import annotations
 
 import math
+from itertools import chain
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -77,8 +78,9 @@ class Sighting(NamedTuple):
     def fit(self, radius_m: float, half_fov_rad: float, steps: int = 4) -> Sighting:
         """The centre that best explains every echo (see the module's docstring), from the
         last one (a new echo moves it little)."""
+        rows = np.fromiter(chain.from_iterable(self.heard), float, 7 * len(self.heard))
         c = _fit_kernel()(
-            np.array(self.heard), self.s_m, self.d_m, radius_m, half_fov_rad, steps,
+            rows.reshape(-1, 7), self.s_m, self.d_m, radius_m, half_fov_rad, steps,
             _PRIOR, _MAX_STEP_M,
         )  # fmt: skip
         return Sighting(c[0], c[1], self.heard)
@@ -153,14 +155,24 @@ def _fit_py(
 _kernel: Any = None
 
 
+def compile_fit_kernel() -> None:
+    """Compile (or load from numba's cache) the fit, so no control step waits for it."""
+    _fit_kernel()
+
+
 def _fit_kernel() -> Any:
-    """``_fit_py`` compiled (numba, cached on disk) at the first fit: about 2 us for 40 echoes,
-    where the same arithmetic as NumPy arrays took about 300 us."""
+    """``_fit_py`` compiled (numba, cached on disk), or that loop itself where numba is missing.
+    A fit to 23 echoes takes about 16 us with the echoes' conversion to an array, where the same
+    arithmetic on NumPy arrays took about 530 us."""
     global _kernel
     if _kernel is None:
-        import numba
-
-        _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_fit_py)
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is a dependency; run slowly without it
+            _kernel = _fit_py
+        else:
+            _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_fit_py)
+            _kernel(np.ones((1, 7)), 0.0, 0.0, 0.3, 0.26, 1, 0.15, 0.5)
     return _kernel
 
 

@@ -38,7 +38,8 @@ import numpy as np
 from agv_common.config import param
 from agv_common.share import share_path
 from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer, goal_point
-from agv_follower.sightings import Heard, Sighting, fuse, to_line_frame
+from agv_follower.perception import compile_arc_kernel
+from agv_follower.sightings import Heard, Sighting, compile_fit_kernel, fuse, to_line_frame
 from agv_fuzzy.engine import Engine
 from agv_fuzzy.errors import FuzzyError
 from agv_fuzzy.rulebase import load_rulebase
@@ -226,6 +227,8 @@ class FuzzyLaw:
         self.shift_m = 0.0  # this step's shift of the followed line (+ = keep left of it) [m]
         self._travel_m = 0.0  # travel so far, from the speed commands [m]
         self._seen: list[Sighting] = []  # obstacles heard near, until the body is past
+        compile_arc_kernel()  # while the node starts, not at the first echo
+        compile_fit_kernel()
         mounts = zip(cfg.sonar_x_m, cfg.sonar_y_m, cfg.sonar_yaws_rad, strict=False)
         self._mounts = dict(zip(cfg.sonar_names, mounts, strict=False))  # Perception checks
         self._half_fov = 0.5 * cfg.sonar_fov_rad
