@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from agv_common.errors import ConfigError
+from agv_common.kernels import compiled
 from agv_follower.config import FollowerConfig
 
 __all__ = ['Echo', 'LineSample', 'Percept', 'Perception', 'chord_sample', 'goal_point']
@@ -75,20 +76,12 @@ def compile_arc_kernel() -> None:
 
 
 def _arc_middles_kernel() -> Any:
-    """``_arc_middles_py`` compiled (numba, cached on disk; no fastmath: the same numbers as the
-    Python loop), or that loop itself where numba is missing."""
+    """``_arc_middles_py`` compiled (no fastmath: the same numbers as the Python loop)."""
     global _kernel
     if _kernel is None:
-        try:
-            import numba
-        except ImportError:  # pragma: no cover - numba is a dependency; run slowly without it
-            _kernel = _arc_middles_py
-        else:
-            _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_arc_middles_py)
-            one = np.zeros((1, 4))
-            _kernel(
-                one, np.ones(1), np.zeros((1, 1), np.bool_), np.zeros((1, 2)), 1.0, 0.1, one[:, :2]
-            )
+        one = np.zeros((1, 4))
+        warm = (one, np.ones(1), np.zeros((1, 1), np.bool_), np.zeros((1, 2)), 1.0, 0.1, one[:, :2])
+        _kernel = compiled(_arc_middles_py, *warm)
     return _kernel
 
 

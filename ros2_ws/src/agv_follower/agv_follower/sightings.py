@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from agv_common.kernels import compiled
 from agv_follower.perception import LineSample
 
 __all__ = ['Heard', 'Sighting', 'fuse', 'to_line_frame']
@@ -161,18 +162,11 @@ def compile_fit_kernel() -> None:
 
 
 def _fit_kernel() -> Any:
-    """``_fit_py`` compiled (numba, cached on disk), or that loop itself where numba is missing.
-    A fit to 23 echoes takes about 16 us with the echoes' conversion to an array, where the same
-    arithmetic on NumPy arrays took about 530 us."""
+    """``_fit_py`` compiled. A fit to 23 echoes takes about 16 us with the echoes' conversion to
+    an array, where the same arithmetic on NumPy arrays took about 520 us."""
     global _kernel
     if _kernel is None:
-        try:
-            import numba
-        except ImportError:  # pragma: no cover - numba is a dependency; run slowly without it
-            _kernel = _fit_py
-        else:
-            _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_fit_py)
-            _kernel(np.ones((1, 7)), 0.0, 0.0, 0.3, 0.26, 1, 0.15, 0.5)
+        _kernel = compiled(_fit_py, np.ones((1, 7)), 0.0, 0.0, 0.3, 0.26, 1, 0.15, 0.5)
     return _kernel
 
 

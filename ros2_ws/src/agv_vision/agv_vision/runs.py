@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from agv_common.kernels import compiled
+
 __all__ = ['BLOB_FIELDS', 'blobs', 'compile_kernel']
 
 # Columns of the array ``blobs`` returns, one row per blob.
@@ -93,15 +95,8 @@ def compile_kernel() -> None:
 def _compiled() -> Any:
     global _kernel
     if _kernel is None:
-        try:
-            import numba
-        except ImportError:  # pragma: no cover - numba is a dependency; run slowly without it
-            _kernel = _blobs_py
-        else:
-            _kernel = numba.njit(cache=True, nogil=True, boundscheck=False)(_blobs_py)
-            _kernel(
-                np.zeros((2, 2), np.uint8), 1.0, np.ones(2), 0.5, 2.0, math.nan, np.zeros((2, 6))
-            )
+        warm = (np.zeros((2, 2), np.uint8), 1.0, np.ones(2), 0.5, 2.0, math.nan, np.zeros((2, 6)))
+        _kernel = compiled(_blobs_py, *warm)
     return _kernel
 
 
