@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- numba (agv_common.kernels: the compiled loops of every package): pip, as for agv_fuzzy -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
