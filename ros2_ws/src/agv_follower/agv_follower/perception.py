@@ -8,6 +8,7 @@ raises at run time: NaN or infinite values are counted and ignored.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -15,7 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from agv_common.errors import ConfigError
-from agv_common.kernels import compiled
+from agv_common.kernels import Kernel
 from agv_follower.config import FollowerConfig
 
 __all__ = ['Echo', 'LineSample', 'Percept', 'Perception', 'chord_sample', 'goal_point']
@@ -34,7 +35,7 @@ def _arc_middles_py(
 ) -> None:
     """For each beam i with a finite range (mount row x, y, cos, sin): the mean of the points
     of its arc (the axis turned by each of ``dirs``) that no neighbouring beam rules out, into
-    ``out[i]`` (the axis point where all are). A neighbour that heard farther, or nothing (inf),
+    ``out[i]`` (left as it was where all are). A neighbour that heard farther, or nothing (inf),
     rules out the points inside its cone: it would have heard them."""
     for i in range(ranges.size):
         if not math.isfinite(ranges[i]):
@@ -62,27 +63,18 @@ def _arc_middles_py(
                 sx, sy, n = sx + px, sy + py, n + 1
         if n:
             out[i, 0], out[i, 1] = sx / n, sy / n
-        else:
-            out[i, 0], out[i, 1] = mx + ranges[i] * c, my + ranges[i] * s
 
 
-_kernel: Any = None
+_ARC_MIDDLES = Kernel(  # no fastmath: the same numbers as the Python loop; warmed on one sonar
+    _arc_middles_py, *(np.zeros((1, 4)), np.ones(1), np.zeros((1, 1), np.bool_)),
+    *(np.zeros((1, 2)), 1.0, 0.1, np.zeros((1, 2))),
+)  # fmt: skip
 
 
 def compile_arc_kernel() -> None:
     """Compile (or load from numba's cache) the arc kernel, so no control step waits for it: a
     law that asks for arcs calls this while it starts (the baselines never load numba)."""
-    _arc_middles_kernel()
-
-
-def _arc_middles_kernel() -> Any:
-    """``_arc_middles_py`` compiled (no fastmath: the same numbers as the Python loop)."""
-    global _kernel
-    if _kernel is None:
-        one = np.zeros((1, 4))
-        warm = (one, np.ones(1), np.zeros((1, 1), np.bool_), np.zeros((1, 2)), 1.0, 0.1, one[:, :2])
-        _kernel = compiled(_arc_middles_py, *warm)
-    return _kernel
+    _ARC_MIDDLES.compile()
 
 
 class LineSample(NamedTuple):
@@ -242,21 +234,21 @@ class Perception:
 
     def _arc_middles(self, ranges: list[float]) -> Callable[[Echo], tuple[float, float]]:
         """Each echo's arc middle for these ranges (NaN = not fresh), for every beam at the
-        first ask: one compiled pass of about 3 us, where the same loops in Python took 20 us
-        an echo (with six echoes, most of the fuzzy controller's step). Nothing is computed
-        for a law that never asks."""
-        done: list[list[list[float]]] = []
+        first ask: one compiled pass of about 3 us, where the same loops in Python took 11 us
+        an echo. Nothing is computed for a law that never asks."""
+
+        @functools.cache
+        def middles() -> list[list[float]]:
+            out = np.full((len(self._index), 2), math.nan)
+            _ARC_MIDDLES(
+                self._mount_rows, np.array(ranges), self._neighbours, self._arc_dirs,
+                self._cos_half, _ARC_TOLERANCE_M, out,
+            )  # fmt: skip
+            return out.tolist()
 
         def arc_middle(e: Echo) -> tuple[float, float]:
-            if not done:
-                out = np.full((len(self._index), 2), math.nan)
-                _arc_middles_kernel()(
-                    self._mount_rows, np.array(ranges), self._neighbours, self._arc_dirs,
-                    self._cos_half, _ARC_TOLERANCE_M, out,
-                )  # fmt: skip
-                done.append(out.tolist())
-            x, y = done[0][self._index[e.name]]
-            # An echo of another step (its sonar not fresh in this one): its own axis point.
+            x, y = middles()[self._index[e.name]]
+            # The whole arc ruled out, or an echo of another step: its own axis point.
             return (x, y) if math.isfinite(x) and math.isfinite(y) else _on_axis(e)
 
         return arc_middle

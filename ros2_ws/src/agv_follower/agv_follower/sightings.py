@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from agv_common.kernels import compiled
+from agv_common.kernels import Kernel
 from agv_follower.perception import LineSample
 
 __all__ = ['Heard', 'Sighting', 'fuse', 'to_line_frame']
@@ -80,7 +80,7 @@ class Sighting(NamedTuple):
         """The centre that best explains every echo (see the module's docstring), from the
         last one (a new echo moves it little)."""
         rows = np.fromiter(chain.from_iterable(self.heard), float, 7 * len(self.heard))
-        c = _fit_kernel()(
+        c = _FIT(
             rows.reshape(-1, 7), self.s_m, self.d_m, radius_m, half_fov_rad, steps,
             _PRIOR, _MAX_STEP_M,
         )  # fmt: skip
@@ -153,21 +153,14 @@ def _fit_py(
     return cs, cd
 
 
-_kernel: Any = None
+# A fit to 23 echoes takes about 16 us with the echoes' conversion to an array, where the same
+# arithmetic on NumPy arrays took about 520 us.
+_FIT = Kernel(_fit_py, np.ones((1, 7)), 0.0, 0.0, 0.3, 0.26, 1, 0.15, 0.5)
 
 
 def compile_fit_kernel() -> None:
     """Compile (or load from numba's cache) the fit, so no control step waits for it."""
-    _fit_kernel()
-
-
-def _fit_kernel() -> Any:
-    """``_fit_py`` compiled. A fit to 23 echoes takes about 16 us with the echoes' conversion to
-    an array, where the same arithmetic on NumPy arrays took about 520 us."""
-    global _kernel
-    if _kernel is None:
-        _kernel = compiled(_fit_py, np.ones((1, 7)), 0.0, 0.0, 0.3, 0.26, 1, 0.15, 0.5)
-    return _kernel
+    _FIT.compile()
 
 
 def fuse(

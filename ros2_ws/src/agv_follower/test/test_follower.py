@@ -126,7 +126,7 @@ def test_echoes_are_points_in_base_link_and_only_those_ahead_in_the_path_close_i
 def test_the_compiled_arc_middles_are_the_python_loop() -> None:
     import numpy as np
 
-    from agv_follower.perception import _arc_middles_kernel, _arc_middles_py
+    from agv_follower.perception import _ARC_MIDDLES, _arc_middles_py
 
     p = Perception(FollowerConfig())
     rng = np.random.default_rng(2)
@@ -136,7 +136,7 @@ def test_the_compiled_arc_middles_are_the_python_loop() -> None:
         ranges[rng.uniform(size=6) < 0.15] = math.nan  # not fresh
         args = (p._mount_rows, ranges, p._neighbours, p._arc_dirs, p._cos_half, 0.15)
         a, b = np.full((6, 2), -1.0), np.full((6, 2), -1.0)
-        _arc_middles_kernel()(*args, a)
+        _ARC_MIDDLES.compile()(*args, a)
         _arc_middles_py(*args, b)
         np.testing.assert_array_equal(a, b)
 

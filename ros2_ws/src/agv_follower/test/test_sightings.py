@@ -63,7 +63,7 @@ def test_a_point_of_base_link_in_the_line_frame() -> None:
 def test_the_compiled_fit_is_the_python_loop() -> None:
     import numpy as np
 
-    from agv_follower.sightings import _fit_kernel, _fit_py
+    from agv_follower.sightings import _FIT, _fit_py
 
     rng = np.random.default_rng(4)
     for n in (1, 2, 7, 40):
@@ -73,4 +73,4 @@ def test_the_compiled_fit_is_the_python_loop() -> None:
         u = np.column_stack([np.cos(yaw), np.sin(yaw)])
         heard = np.column_stack([sonar, u, r, sonar + r[:, None] * u])
         args = (heard, 8.0, -0.5, RADIUS, HALF_FOV, 4, 0.15, 0.5)
-        assert _fit_kernel()(*args) == pytest.approx(_fit_py(*args), abs=1e-12)
+        assert _FIT.compile()(*args) == pytest.approx(_fit_py(*args), abs=1e-12)

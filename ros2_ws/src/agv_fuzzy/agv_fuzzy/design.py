@@ -130,15 +130,12 @@ class Design:
     def node_params(self) -> dict[str, float]:
         """The fuzzy_controller parameters this design sets besides its rule files."""
         v = self.values
+        same = ['lookahead_m', 'curve_angle_low_rad', 'obstacle_near_m']
+        same += ['shift_ramp_m', 'shift_margin_m', 'shift_latch_m']  # how the law plans a pass
         return {
-            'lookahead_m': round(v['lookahead_m'], 4),
-            'curve_angle_low_rad': round(v['curve_angle_low_rad'], 4),
+            **{k: round(v[k], 4) for k in same},
             'curve_angle_high_rad': round(v['curve_angle_low_rad'] + v['curve_angle_width_rad'], 4),
-            'obstacle_near_m': round(v['obstacle_near_m'], 4),
             'obstacle_far_m': round(v['obstacle_near_m'] + v['obstacle_width_m'], 4),
-            'shift_ramp_m': round(v['shift_ramp_m'], 4),
-            'shift_margin_m': round(v['shift_margin_m'], 4),
-            'shift_latch_m': round(v['shift_latch_m'], 4),
         }
 
 

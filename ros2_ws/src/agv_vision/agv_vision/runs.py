@@ -18,14 +18,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agv_common.kernels import compiled
+from agv_common.kernels import Kernel
 
 __all__ = ['BLOB_FIELDS', 'blobs', 'compile_kernel']
 
 # Columns of the array ``blobs`` returns, one row per blob.
 BLOB_FIELDS = ('u', 'v', 'area', 'rows', 'touches_left', 'touches_right')
-
-_kernel: Any = None
 
 
 def _blobs_py(
@@ -87,17 +85,14 @@ def _blobs_py(
     return n
 
 
+_BLOBS = Kernel(
+    _blobs_py, np.zeros((2, 2), np.uint8), 1.0, np.ones(2), 0.5, 2.0, math.nan, np.zeros((2, 6))
+)
+
+
 def compile_kernel() -> None:
     """Compile (or load from numba's cache) the kernel, so no frame waits for it."""
-    _compiled()
-
-
-def _compiled() -> Any:
-    global _kernel
-    if _kernel is None:
-        warm = (np.zeros((2, 2), np.uint8), 1.0, np.ones(2), 0.5, 2.0, math.nan, np.zeros((2, 6)))
-        _kernel = compiled(_blobs_py, *warm)
-    return _kernel
+    _BLOBS.compile()
 
 
 def blobs(
@@ -111,5 +106,5 @@ def blobs(
     """Blobs (N, 6) of a window's top-hat above ``t``, columns ``BLOB_FIELDS``, in the window's
     coordinates; ``expected`` is the line's width [px] at each of its columns."""
     out = np.empty((hat.shape[0], 6))
-    n = _compiled()(hat, float(t), expected, lo, hi, math.nan if pred is None else pred, out)
+    n = _BLOBS(hat, float(t), expected, lo, hi, math.nan if pred is None else pred, out)
     return out[:n]
