@@ -12,9 +12,9 @@ The cost of a run (lower is better; failures weigh most):
 and a candidate's cost is the mean over its training runs (courses x seeds). After every
 generation the optimizer's state is pickled (``state.pkl``), so ``--resume`` goes on from the last
 finished generation; ``history.json`` holds every candidate and cost, ``cost.png`` the best and
-median cost per generation, and ``best/`` the best design as rule files. At the end the best and
-the starting design are run on the validation courses and seeds (none of them trained on), into
-``validation.md`` and ``validation.json``.
+median cost per generation, and ``best/`` the best design as rule files. At the end the best, the
+shipped and (if another) the starting design are run on the validation courses and seeds (none of
+them trained on), into ``validation.md`` and ``validation.json``.
 """
 
 from __future__ import annotations
@@ -71,6 +71,12 @@ def _specs(design: Any, courses: list[Any], seeds: list[int], label: str) -> lis
         for c in courses
         for s in seeds
     ]
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + '.tmp')
+    tmp.write_bytes(data)
+    tmp.replace(path)
 
 
 def _plot(history: list[dict[str, Any]], path: Path) -> None:
@@ -142,6 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--validate', default=','.join(VALIDATE), help='validation courses')
     ap.add_argument('--validation-seeds', default='7,8', help='validation seeds (comma list)')
     ap.add_argument('--start', default='', help='design file to start from (default: shipped)')
+    ap.add_argument(
+        '--params',
+        default='',
+        help='tune only these design parameters (comma list; default: all); '
+        "the others keep the starting design's values",
+    )
     ap.add_argument('--generations', type=int, default=8)
     ap.add_argument('--popsize', type=int, default=8)
     ap.add_argument('--sigma', type=float, default=0.08, help='initial step, in units of range')
@@ -165,32 +177,45 @@ def main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         from agv_fuzzy.controller import default_rules_dir
 
-        start = load_design(a.start or default_rules_dir() / 'fuzzy_design.yaml')
+        shipped = load_design(default_rules_dir() / 'fuzzy_design.yaml')
+        start = load_design(a.start) if a.start else shipped
+        keys = list(dict.fromkeys(k for k in a.params.split(',') if k)) or list(BOUNDS)
+        unknown = sorted(set(keys) - set(BOUNDS))
+        if unknown:
+            msg = f'--params: unknown design parameters {unknown} (known: {sorted(BOUNDS)})'
+            raise EvalError(msg)
     except (EvalError, ValueError, OSError) as err:
         print(f'tune: {err}', file=sys.stderr)
         return 2
     except ImportError as err:
         print(f'tune: {err} (scripts/tune installs it)', file=sys.stderr)
         return 2
-    keys = list(BOUNDS)
     lo = [BOUNDS[k][1] for k in keys]
     hi = [BOUNDS[k][2] for k in keys]
+    fixed = dict(start.values)  # what --params leaves out
 
     def design(x: Any) -> Design:
-        return Design({k: lo[i] + float(x[i]) * (hi[i] - lo[i]) for i, k in enumerate(keys)})
+        tuned = {k: lo[i] + float(x[i]) * (hi[i] - lo[i]) for i, k in enumerate(keys)}
+        return Design({**fixed, **tuned})
 
     state = out / 'state.pkl'
     hist_file = out / 'history.json'
     if a.resume and state.is_file():
         es = pickle.loads(state.read_bytes())
-        history = json.loads(hist_file.read_text())
-        if len(keys) != es.N or (history and set(history[0]['designs'][0]) != set(keys)):
+        history = json.loads(hist_file.read_text())[: es.countiter] if hist_file.is_file() else []
+        searched = history[0].get('params', list(BOUNDS)) if history else keys
+        if len(keys) != es.N or list(searched) != keys:  # in order: CMA's coordinates
             print(
-                f'tune: {state} searched {es.N} design parameters, this design vector has '
-                f'{len(keys)}: start a new run (another --out) instead of --resume',
+                f'tune: {state} searched {es.N} design parameters, this run asks for '
+                f'{len(keys)} ({",".join(keys)}): give the --params it was started with, or '
+                'start a new run (another --out) instead of --resume',
                 file=sys.stderr,
             )
             return 2
+        if history:  # the left-out values the run started with, whatever --start says now
+            fixed.update({k: v for k, v in history[0]['designs'][0].items() if k not in keys})
+            if 'start' in history[0]:
+                start = Design(history[0]['start'])
         print(f'tune: resuming after generation {len(history)}', file=sys.stderr)
     else:
         x0 = [(start[k] - lo[i]) / (hi[i] - lo[i]) for i, k in enumerate(keys)]
@@ -211,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
             history.append(
                 {
                     'generation': g,
+                    'params': keys,
+                    'start': start.values,
                     'costs': costs,
                     'designs': [d.values for d in designs.values()],
                 }
@@ -221,8 +248,10 @@ def main(argv: list[str] | None = None) -> int:
                 f'{statistics.median(costs):.3f}',
                 file=sys.stderr,
             )
-            state.write_bytes(pickle.dumps(es))
-            hist_file.write_text(json.dumps(history, indent=1) + '\n')
+            # History first: a run stopped between the two writes resumes from the state,
+            # which cuts the history back to the generations it has told.
+            _write_atomic(hist_file, (json.dumps(history, indent=1) + '\n').encode())
+            _write_atomic(state, pickle.dumps(es))
             _plot(history, out / 'cost.png')
         flat = [(c, h['designs'][i]) for h in history for i, c in enumerate(h['costs'])]
         best_cost, best_values = min(flat, key=lambda t: t[0])
@@ -232,9 +261,11 @@ def main(argv: list[str] | None = None) -> int:
             out / 'best',
             f'Tuned by scripts/tune: training cost {best_cost:.3f} ({a.train}, seeds {a.seeds}).',
         )
-        rows = _evaluate(
-            {'start': start, 'tuned': best_design}, val, vseeds, out / 'validation', a.jobs
-        )
+        # The tuned design ships only if it beats the shipped one here, whatever it started from.
+        rivals = {'shipped': shipped}
+        if start.values != shipped.values:
+            rivals['start'] = start
+        rows = _evaluate({**rivals, 'tuned': best_design}, val, vseeds, out / 'validation', a.jobs)
         (out / 'validation.json').write_text(
             json.dumps(
                 {

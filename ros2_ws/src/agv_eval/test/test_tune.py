@@ -102,16 +102,21 @@ def test_a_tiny_tuning_run_checkpoints_resumes_and_validates(tmp_path: Path) -> 
         '--out',
         str(out),
     ]
-    assert main([*args, '--generations', '1']) == 0
+    tuned = ['lookahead_m', 'error_1']
+    assert main([*args, '--generations', '1', '--params', ','.join(tuned)]) == 0
     history = json.loads((out / 'history.json').read_text())
     assert len(history) == 1 and len(history[0]['costs']) == 2
     assert all(c < 100.0 for c in history[0]['costs'])  # both candidates complete the bend
-    # The starting (shipped) design is one of the first generation's candidates.
+    # The starting (shipped) design is one of the first generation's candidates, and the
+    # others differ from it only in the parameters asked for.
     shipped = load_design(SHIPPED).values
     assert any(
         all(math.isclose(d[k], v, abs_tol=1e-6) for k, v in shipped.items())
         for d in history[0]['designs']
     )
+    assert any(d['lookahead_m'] != shipped['lookahead_m'] for d in history[0]['designs'])
+    for d in history[0]['designs']:
+        assert {k for k, v in shipped.items() if not math.isclose(d[k], v)} <= set(tuned)
     best = load_design(out / 'best' / 'fuzzy_design.yaml')
     for name, text in rulebase_texts(best).items():
         assert (out / 'best' / name).read_text() == text
@@ -119,11 +124,21 @@ def test_a_tiny_tuning_run_checkpoints_resumes_and_validates(tmp_path: Path) -> 
     assert (out / 'state.pkl').is_file()
     assert '| tuned | val_bend | 1 |' in (out / 'validation.md').read_text()
     val_doc = json.loads((out / 'validation.json').read_text())
-    assert set(val_doc) == {'start', 'tuned'}
+    assert set(val_doc) == {'shipped', 'tuned'}  # it started from the shipped design
     # Each candidate's runs used its own rule files (under runs/genGG/candCC/).
     assert len(list((out / 'runs').glob('gen00/cand*/train_bend/fuzzy/seed0/metrics.json'))) == 2
-    assert main([*args, '--generations', '2', '--resume']) == 0
-    assert len(json.loads((out / 'history.json').read_text())) == 2
+    assert main([*args, '--generations', '2', '--resume']) == 2  # not the same --params
+    assert main([*args, '--generations', '2', '--resume', '--params', 'error_1,lookahead_m']) == 2
+    assert main([*args, '--generations', '2', '--resume', '--params', ','.join(tuned)]) == 0
+    history = json.loads((out / 'history.json').read_text())
+    assert len(history) == 2
+    for d in history[1]['designs']:
+        assert {k for k, v in shipped.items() if not math.isclose(d[k], v)} <= set(tuned)
+
+
+def test_an_unknown_parameter_to_tune_is_refused(tmp_path: Path, capsys) -> None:
+    assert main(['--params', 'lookahead_m,nope', '--out', str(tmp_path)]) == 2
+    assert "unknown design parameters ['nope']" in capsys.readouterr().err
 
 
 def test_validation_must_not_reuse_a_training_course_and_seed(

@@ -7,6 +7,8 @@ supervisor (agv_follower) grades the classes instead of switching between them, 
 weighs the engines by those grades:
 
 - path curvature and speed = (1 - curve) x line_following + curve x sharp_curve;
+- the error is the line's offset at a look-ahead that may change with the line's curvature
+  (``scheduled_lookahead``; shipped as one look-ahead);
 - obstacles are placed in the line's frame (travel along it, offset from it) from the sonar
   echoes (agv_follower.sightings): an echo within ``shift_latch_m`` of the body front joins the
   obstacle it gates to (``sighting_gate_m``), whose centre is refitted to all its echoes and
@@ -37,7 +39,15 @@ import numpy as np
 
 from agv_common.config import param
 from agv_common.share import share_path
-from agv_follower import FollowerConfig, LineSample, Memberships, Percept, Steer, goal_point
+from agv_follower import (
+    FollowerConfig,
+    LineSample,
+    Memberships,
+    Percept,
+    Steer,
+    goal_point,
+    ramp,
+)
 from agv_follower.perception import compile_arc_kernel
 from agv_follower.sightings import Heard, Sighting, compile_fit_kernel, fuse, to_line_frame
 from agv_fuzzy.engine import Engine
@@ -52,6 +62,7 @@ __all__ = [
     'load_engines',
     'lookahead_offset',
     'planned_shift',
+    'scheduled_lookahead',
 ]
 
 
@@ -64,6 +75,29 @@ class ControllerConfig(FollowerConfig):
         'error = the lateral offset of the line this far ahead of base_link [m]',
         0.1,
         10.0,
+        live=True,
+    )
+    lookahead_tight_m: float = param(
+        1.5,
+        'the look-ahead where the line is as curved as lookahead_kappa_high_1pm or more; '
+        'between lookahead_kappa_low_1pm and it, the look-ahead goes linearly from lookahead_m '
+        'to this [m]',
+        0.1,
+        10.0,
+        live=True,
+    )
+    lookahead_kappa_low_1pm: float = param(
+        0.15,
+        'up to this |curvature| of the line the look-ahead is lookahead_m [1/m]',
+        0.0,
+        2.0,
+        live=True,
+    )
+    lookahead_kappa_high_1pm: float = param(
+        0.3,
+        'from this |curvature| of the line on the look-ahead is lookahead_tight_m [1/m]',
+        0.0,
+        2.0,
         live=True,
     )
     max_shift_m: float = param(
@@ -166,6 +200,15 @@ def lookahead_offset(line: LineSample, shift_m: float, lookahead_m: float) -> fl
     return goal_point(moved, lookahead_m)[1]
 
 
+def scheduled_lookahead(cfg: ControllerConfig, curvature_1pm: float) -> float:
+    """The look-ahead [m] for a line of this curvature: ``lookahead_m`` on gentle curves,
+    ``lookahead_tight_m`` on tight ones, linear between. Measured: the dashed course's gaps want
+    1.5 m or more and the hairpin less, but the angular course's corners, where the chords read
+    a high curvature, overshoot with less (docs/fuzzy.md)."""
+    t = ramp(abs(curvature_1pm), cfg.lookahead_kappa_low_1pm, cfg.lookahead_kappa_high_1pm)
+    return cfg.lookahead_m + t * (cfg.lookahead_tight_m - cfg.lookahead_m)
+
+
 _SHIFT_SLACK_M = 0.05  # a shift this much beyond max_shift_m is still taken (clipped)
 
 
@@ -251,18 +294,16 @@ class FuzzyLaw:
 
     def _curvature(self, line: LineSample, p: Percept, speed_mps: float) -> float:
         """The line's curvature: measured, or from the angle's rate (the line turns in the body
-        frame at v k - w) where the tracker gives fewer than three windows."""
+        frame at v k - w) where the tracker gives fewer than three windows. Not clipped: the
+        look-ahead schedule reads curvatures beyond the line engine's universe."""
         if math.isfinite(line.curvature_1pm):
-            k = line.curvature_1pm
-        elif speed_mps > 0.3:
-            k = (p.angle_rate_rps + self._yaw) / speed_mps
-        else:
-            k = 0.0
-        lo, hi = self._kappa_bounds
-        return min(hi, max(lo, k))
+            return line.curvature_1pm
+        if speed_mps > 0.3:
+            return (p.angle_rate_rps + self._yaw) / speed_mps
+        return 0.0
 
     def _obstacle_shift(
-        self, line: LineSample, p: Percept, speed_mps: float, dt_s: float
+        self, line: LineSample, p: Percept, speed_mps: float, dt_s: float, lookahead_m: float
     ) -> tuple[float, float, bool]:
         """(the planned shift at the look-ahead [m], obstacle speed fraction, fired)."""
         cfg = self.cfg
@@ -319,18 +360,21 @@ class FuzzyLaw:
             # if no way is left); nor does a shift of (almost) nothing.
             if 0.01 < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M
         ]
-        shift = planned_shift(passes, travel + cfg.lookahead_m, cfg.shift_ramp_m)
+        shift = planned_shift(passes, travel + lookahead_m, cfg.shift_ramp_m)
         self.shift_m = max(-cfg.max_shift_m, min(cfg.max_shift_m, shift))
         return self.shift_m, float(res.outputs[:, i_speed].min()), fired
 
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
     ) -> Steer:
-        shift, f_obs, ok_o = self._obstacle_shift(line, p, speed_mps, dt_s)
-        error = lookahead_offset(line, shift, self.cfg.lookahead_m)
         kappa = self._curvature(line, p, speed_mps)
+        lookahead = scheduled_lookahead(self.cfg, kappa)
+        shift, f_obs, ok_o = self._obstacle_shift(line, p, speed_mps, dt_s, lookahead)
+        error = lookahead_offset(line, shift, lookahead)
         out = ('path_curvature', 'speed')
-        k1, f1, ok1 = self._run(self._line, {'error': error, 'curvature': kappa}, out)
+        lo, hi = self._kappa_bounds
+        kappa_in = min(hi, max(lo, kappa))  # the engine's universe
+        k1, f1, ok1 = self._run(self._line, {'error': error, 'curvature': kappa_in}, out)
         w = m.curve
         k2, f2, ok2 = (0.0, 0.0, True)
         if w > 0.0:

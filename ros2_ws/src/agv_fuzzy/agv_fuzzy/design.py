@@ -3,8 +3,9 @@
 The shipped rule files (config/*.rules.yaml) are data an expert edits; this module is how they
 are *made*, so that the paper's proposal (learn from the runs where the controller fails) can
 tune them: ``scripts/tune`` searches the ``Design`` vector (membership-function positions, the
-consequent tables, the supervisor's class memberships, the look-ahead and how the law plans a
-pass) and writes the rule files it finds best. Every parameter has its bounds here.
+consequent tables, the supervisor's class memberships, the look-ahead and how it changes on
+tight curves, how the law plans a pass) and writes the rule files it finds best. Every
+parameter has its bounds here.
 
 - **line_following**: ``error`` (line distance + lookahead x angle, shifted by the obstacle
   engine's ``shift``) and the line's ``curvature`` to a ``path_curvature`` and a ``speed``
@@ -42,12 +43,16 @@ __all__ = [
     'rulebase_texts',
     'rulebases',
     'set_params',
+    'with_params',
     'write_design',
 ]
 
 # name: (default, low, high)
 BOUNDS: dict[str, tuple[float, float, float]] = {
     'lookahead_m': (1.5, 0.5, 3.0),
+    'lookahead_tight_m': (1.5, 0.5, 3.0),  # the look-ahead on tight curves
+    'lookahead_kappa_low': (0.15, 0.0, 0.4),  # |curvature| where it starts to shorten [1/m]
+    'lookahead_kappa_width': (0.15, 0.02, 0.5),  # ... and where it is lookahead_tight_m: + this
     # line_following
     'error_1': (0.15, 0.03, 0.5),  # error set peaks: e1, e1+e2, e1+e2+e3 [m]
     'error_2': (0.15, 0.03, 0.5),
@@ -130,12 +135,16 @@ class Design:
     def node_params(self) -> dict[str, float]:
         """The fuzzy_controller parameters this design sets besides its rule files."""
         v = self.values
-        same = ['lookahead_m', 'curve_angle_low_rad', 'obstacle_near_m']
+        same = ['lookahead_m', 'lookahead_tight_m', 'curve_angle_low_rad', 'obstacle_near_m']
         same += ['shift_ramp_m', 'shift_margin_m', 'shift_latch_m']  # how the law plans a pass
         return {
             **{k: round(v[k], 4) for k in same},
             'curve_angle_high_rad': round(v['curve_angle_low_rad'] + v['curve_angle_width_rad'], 4),
             'obstacle_far_m': round(v['obstacle_near_m'] + v['obstacle_width_m'], 4),
+            'lookahead_kappa_low_1pm': round(v['lookahead_kappa_low'], 4),
+            'lookahead_kappa_high_1pm': round(
+                v['lookahead_kappa_low'] + v['lookahead_kappa_width'], 4
+            ),
         }
 
 
@@ -360,24 +369,31 @@ def write_design(design: Design, out_dir: str | Path, note: str = '') -> list[Pa
 def set_params(path: str | Path, params: dict[str, float]) -> None:
     """Rewrite ``key: value`` lines of a params file in place, keeping its comments; a key the
     file does not have is an error (the file lists every parameter)."""
+    Path(path).write_text(with_params(Path(path).read_text(), params, str(path)))
+
+
+def with_params(text: str, params: dict[str, float], name: str = 'params file') -> str:
+    """``text`` (a params file) with these ``key: value`` lines rewritten (``set_params``)."""
     import re
 
-    lines = Path(path).read_text().splitlines(keepends=True)
+    lines = text.splitlines(keepends=True)
     for key, value in params.items():
         pat = re.compile(rf'^(\s+{re.escape(key)}:\s*)([^#\n]*?)(\s*(#.*)?)$')
         hits = [i for i, line in enumerate(lines) if pat.match(line.rstrip('\n'))]
         if len(hits) != 1:
-            msg = f'{path}: expected one line for {key!r}, found {len(hits)}'
+            msg = f'{name}: expected one line for {key!r}, found {len(hits)}'
             raise ValueError(msg)
         i = hits[0]
         m = pat.match(lines[i].rstrip('\n'))
         assert m is not None
         lines[i] = f'{m.group(1)}{value}{m.group(3)}\n'
-    Path(path).write_text(''.join(lines))
+    return ''.join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m agv_fuzzy.design DESIGN.yaml OUT_DIR``: the rule files of a design."""
+    """``python -m agv_fuzzy.design DESIGN.yaml OUT_DIR``: the rule files of a design, and its
+    node parameters into OUT_DIR/fuzzy_controller.yaml where that file is (the package's config
+    directory: shipping a design is this one command)."""
     from agv_common.errors import ConfigError
 
     ap = argparse.ArgumentParser(prog='python -m agv_fuzzy.design', description=main.__doc__)
@@ -385,9 +401,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('out_dir')
     a = ap.parse_args(argv)
     try:
-        for p in write_design(load_design(a.design), a.out_dir):
+        design = load_design(a.design)
+        params = Path(a.out_dir) / 'fuzzy_controller.yaml'
+        # Checked before anything is written: a design ships whole or not at all.
+        text = None
+        if params.is_file():
+            text = with_params(params.read_text(), design.node_params(), str(params))
+        for p in write_design(design, a.out_dir):
             print(p)
-    except (ConfigError, OSError) as err:
+        if text is not None:
+            params.write_text(text)
+            print(params)
+    except (ConfigError, OSError, ValueError) as err:
         print(f'design: {err}', file=sys.stderr)
         return 2
     return 0

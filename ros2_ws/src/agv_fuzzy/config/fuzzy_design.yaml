@@ -1,6 +1,9 @@
 # The shipped design (hand-set; see docs/fuzzy.md).
 design:
   lookahead_m: 1.5
+  lookahead_tight_m: 1.5
+  lookahead_kappa_low: 0.15
+  lookahead_kappa_width: 0.15
   error_1: 0.15
   error_2: 0.15
   error_3: 0.3

@@ -22,6 +22,7 @@ from agv_fuzzy.controller import (
     load_engines,
     lookahead_offset,
     planned_shift,
+    scheduled_lookahead,
 )
 from agv_fuzzy.design import BOUNDS, Design, load_design, rulebase_texts, set_params
 from agv_fuzzy.errors import RuleBaseError
@@ -79,6 +80,27 @@ def test_the_error_is_the_lines_offset_at_the_lookahead() -> None:
     )
     far = LineSample(0.0, 3.0, 0.0, math.nan, 0.0)  # beyond the look-ahead: the nearest point
     assert lookahead_offset(far, 0.0, 1.5) == pytest.approx(3.0)
+
+
+def test_the_lookahead_shortens_on_tight_curves_only_where_the_schedule_says() -> None:
+    assert scheduled_lookahead(ControllerConfig(), 0.9) == 1.5  # shipped: one look-ahead
+    cfg = dataclasses.replace(
+        ControllerConfig(),
+        lookahead_tight_m=1.2,
+        lookahead_kappa_low_1pm=0.1,
+        lookahead_kappa_high_1pm=0.3,
+    )
+    assert scheduled_lookahead(cfg, 0.05) == 1.5
+    assert scheduled_lookahead(cfg, -0.2) == pytest.approx(1.35)  # either turn, linear between
+    assert scheduled_lookahead(cfg, 0.5) == pytest.approx(1.2)
+    step = dataclasses.replace(cfg, lookahead_kappa_high_1pm=0.1)
+    assert [scheduled_lookahead(step, k) for k in (0.09, 0.1)] == [1.5, 1.2]
+    # The law schedules on the line's curvature, not on the line engine's clipped input.
+    law = FuzzyLaw(cfg, *ENGINES)
+    assert law._kappa_bounds[1] < 0.5
+    line = LineSample(0.0, 0.0, 0.2, 0.5, 0.0)  # at an angle: the offset grows with look-ahead
+    s = law.steer(line, _percept(), Memberships(0.0, 0.0), 1.0, 0.05)
+    assert s.error_m == pytest.approx(lookahead_offset(line, 0.0, 1.2))
 
 
 def test_the_curvature_input_is_measured_or_from_the_angle_rate() -> None:
@@ -197,6 +219,29 @@ def test_design_values_are_clamped_to_their_bounds_and_unknown_names_refused(
     bad.write_text('[1, 2')
     with pytest.raises(ConfigError, match='cannot read'):
         load_design(bad)
+
+
+def test_shipping_a_design_writes_its_rule_files_and_its_node_parameters(tmp_path: Path) -> None:
+    from agv_fuzzy.design import main as design_main
+    from agv_fuzzy.design import write_design
+
+    shipped = (CONFIG / 'fuzzy_controller.yaml').read_text()
+    values = load_design(CONFIG / 'fuzzy_design.yaml').values
+    tuned = Design({**values, 'lookahead_tight_m': 1.3, 'shift_margin_m': 0.25, 'error_1': 0.2})
+    write_design(tuned, tmp_path / 'tuned')
+    args = [str(tmp_path / 'tuned' / 'fuzzy_design.yaml'), str(tmp_path)]
+    # A params file without one of the design's parameters: refused before anything is written.
+    lines = [ln for ln in shipped.splitlines(True) if 'lookahead_tight_m:' not in ln]
+    (tmp_path / 'fuzzy_controller.yaml').write_text(''.join(lines))
+    assert design_main(args) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fuzzy_controller.yaml', 'tuned']
+    (tmp_path / 'fuzzy_controller.yaml').write_text(shipped)
+    assert design_main(args) == 0
+    doc = yaml.safe_load((tmp_path / 'fuzzy_controller.yaml').read_text())
+    params = doc['fuzzy_controller']['ros__parameters']
+    assert params['lookahead_tight_m'] == 1.3 and params['shift_margin_m'] == 0.25
+    for name, text in rulebase_texts(tuned).items():
+        assert (tmp_path / name).read_text() == text
 
 
 def test_set_params_rewrites_values_and_keeps_comments(tmp_path: Path) -> None:

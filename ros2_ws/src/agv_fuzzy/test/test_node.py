@@ -1,11 +1,14 @@
-"""The fuzzy_controller node in process: signs, obstacles, vision loss, stop, diagnostics."""
+"""The fuzzy_controller node in process: signs, obstacles (and passing one), vision loss, stop,
+diagnostics."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.parameter import Parameter
@@ -14,7 +17,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 
 from agv_common.testing import ros_graph
+from agv_common.transforms import Pose2D
+from agv_description.cart import default_description
 from agv_fuzzy.fuzzy_controller_node import FuzzyControllerNode
+from agv_sim.sonar_mcu import SonarMcu, SonarSimConfig
+from agv_sim.world import world_from_dict
 
 NAMES = [
     'left_corner',
@@ -64,6 +71,11 @@ class _Probe:
     def last(self) -> Twist:
         c = self.cmds[-1]
         return c.twist if isinstance(c, TwistStamped) else c
+
+
+SHIPPED = yaml.safe_load((Path(__file__).parents[1] / 'config/fuzzy_controller.yaml').read_text())[
+    'fuzzy_controller'
+]['ros__parameters']
 
 
 def _params(**kw: Any) -> list[Parameter]:
@@ -190,3 +202,76 @@ def test_an_input_stamped_at_the_steps_own_instant_waits_for_the_next_step() -> 
         assert g.spin_until(lambda: ctl.core.steps > steps)
         assert ctl.core.perception._line.y_m == 0.4  # both went, in stamp order
         assert ctl.inbox_dropped == 0
+
+
+def _body_clearance(x: float, y: float, yaw: float, bx: float, by: float, r: float) -> float:
+    """Gap [m] between the cart body (the URDF's box about base_link) and a round barrel
+    (agv_eval.metrics measures it too, but agv_eval depends on this package)."""
+    body = default_description()
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = c * (bx - x) + s * (by - y), -s * (bx - x) + c * (by - y)  # barrel in base_link
+    du = max(abs(u) - body.body_half_length_m, 0.0)
+    dv = max(abs(v) - body.body_half_width_m, 0.0)
+    return math.hypot(du, dv) - r
+
+
+def test_node_steers_round_a_barrel_that_stays_put_as_the_cart_drives_past() -> None:
+    """On sim time, with the shipped parameters: a kinematic cart driven by the node's own
+    commands, the line along x and a barrel 1.0 m left of it, which the six sonars range
+    through agv_sim's beam cones (no noise)."""
+    world = world_from_dict(
+        {
+            'line': {'segments': [{'straight': 20.0}]},
+            'obstacles': [{'type': 'cylinder', 'x': 8.0, 'y': 1.0, 'radius': 0.3}],
+        }
+    )
+    sonar_cfg = SonarSimConfig()
+    sonar = SonarMcu(sonar_cfg, world)
+    with ros_graph() as g:
+        ctl = g.add(
+            FuzzyControllerNode(
+                context=g.context,
+                parameter_overrides=_params(  # the probe sends line/pose, not the shipped chord
+                    **{**SHIPPED, 'line_input': 'pose', 'use_sim_time': True}
+                ),
+            )
+        )
+        node = g.node('cart')
+        clock = node.create_publisher(Clock, '/clock', 10)
+        pose_pub = node.create_publisher(PoseStamped, 'line/pose', 10)
+        ranges = {
+            n: node.create_publisher(Range, f'sonar/{n}', qos_profile_sensor_data) for n in NAMES
+        }
+        cmds: list[TwistStamped] = []
+        node.create_subscription(TwistStamped, 'cmd_vel', cmds.append, 10)
+        assert g.spin_until(lambda: pose_pub.get_subscription_count() > 0, 10.0)
+        x = y = yaw = 0.0
+        track, situations = [], set()
+        for k in range(1, 400):
+            t = 0.05 * k
+            stamp = Clock().clock
+            stamp.sec, stamp.nanosec = int(t), round((t % 1) * 1e9)
+            clock.publish(Clock(clock=stamp))
+            line = PoseStamped()  # the line's nearest point and direction, in base_link
+            line.header.stamp, line.header.frame_id = stamp, 'base_link'
+            line.pose.position.x, line.pose.position.y = -y * math.sin(yaw), -y * math.cos(yaw)
+            line.pose.orientation.z, line.pose.orientation.w = math.sin(-yaw / 2), math.cos(yaw / 2)
+            pose_pub.publish(line)
+            for i, n in enumerate(NAMES):
+                r = sonar.true_range(Pose2D(x, y, yaw), i)
+                m = Range(range=r if r <= sonar_cfg.max_range_m else math.inf)
+                m.header.stamp, m.radiation_type = stamp, Range.ULTRASOUND
+                ranges[n].publish(m)
+            before = len(cmds)
+            assert g.spin_until(lambda before=before: len(cmds) > before)
+            situations.add(ctl.core.situation.value)
+            v, w = cmds[-1].twist.linear.x, cmds[-1].twist.angular.z
+            x, y, yaw = x + v * math.cos(yaw) * 0.05, y + v * math.sin(yaw) * 0.05, yaw + w * 0.05
+            track.append((x, y, _body_clearance(x, y, yaw, 8.0, 1.0, 0.3), v))
+            if x > 12.0:
+                break
+        assert x > 12.0  # past the barrel within 20 s
+        assert 'obstacle' in situations and 'emergency_stop' not in situations
+        assert min(c for *_, c, _ in track) >= 0.3  # the pass's body clearance
+        assert min(y for _, y, *_ in track) < -0.1  # it moved right of the line to pass
+        assert abs(track[-1][1]) < 0.3  # and came back to it
