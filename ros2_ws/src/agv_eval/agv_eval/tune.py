@@ -203,6 +203,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.resume and state.is_file():
         es = pickle.loads(state.read_bytes())
         history = json.loads(hist_file.read_text())[: es.countiter] if hist_file.is_file() else []
+        if len(history) != es.countiter:
+            print(
+                f'tune: {hist_file} has {len(history)} generations, {state} '
+                f'{es.countiter}: start a new run (another --out) instead of --resume',
+                file=sys.stderr,
+            )
+            return 2
         searched = history[0].get('params', list(BOUNDS)) if history else keys
         if len(keys) != es.N or list(searched) != keys:  # in order: CMA's coordinates
             print(

@@ -128,6 +128,10 @@ def test_a_tiny_tuning_run_checkpoints_resumes_and_validates(tmp_path: Path) -> 
     # Each candidate's runs used its own rule files (under runs/genGG/candCC/).
     assert len(list((out / 'runs').glob('gen00/cand*/train_bend/fuzzy/seed0/metrics.json'))) == 2
     assert main([*args, '--generations', '2', '--resume']) == 2  # not the same --params
+    history_text = (out / 'history.json').read_text()
+    (out / 'history.json').write_text('[]')  # a history behind its optimizer state
+    assert main([*args, '--generations', '2', '--resume', '--params', ','.join(tuned)]) == 2
+    (out / 'history.json').write_text(history_text)
     assert main([*args, '--generations', '2', '--resume', '--params', 'error_1,lookahead_m']) == 2
     assert main([*args, '--generations', '2', '--resume', '--params', ','.join(tuned)]) == 0
     history = json.loads((out / 'history.json').read_text())

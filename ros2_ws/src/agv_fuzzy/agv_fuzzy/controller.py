@@ -279,7 +279,8 @@ class FuzzyLaw:
         self.counters = {'no_fire': 0, 'engine_errors': 0}
 
     def reconfigure(self, cfg: ControllerConfig) -> None:
-        """The look-ahead and shift limit from the next step on (the rule bases are read once)."""
+        """The look-ahead, its schedule and the shift limit from the next step on (the rule bases
+        are read once)."""
         self.cfg = cfg
 
     def _run(self, engine: Engine, inputs: dict[str, float], outs: tuple[str, str]) -> tuple:

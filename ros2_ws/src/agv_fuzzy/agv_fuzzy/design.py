@@ -51,7 +51,7 @@ __all__ = [
 BOUNDS: dict[str, tuple[float, float, float]] = {
     'lookahead_m': (1.5, 0.5, 3.0),
     'lookahead_tight_m': (1.5, 0.5, 3.0),  # the look-ahead on tight curves
-    'lookahead_kappa_low': (0.15, 0.0, 0.4),  # |curvature| where it starts to shorten [1/m]
+    'lookahead_kappa_low': (0.15, 0.0, 0.4),  # |curvature| where it starts to change [1/m]
     'lookahead_kappa_width': (0.15, 0.02, 0.5),  # ... and where it is lookahead_tight_m: + this
     # line_following
     'error_1': (0.15, 0.03, 0.5),  # error set peaks: e1, e1+e2, e1+e2+e3 [m]
@@ -393,7 +393,8 @@ def with_params(text: str, params: dict[str, float], name: str = 'params file') 
 def main(argv: list[str] | None = None) -> int:
     """``python -m agv_fuzzy.design DESIGN.yaml OUT_DIR``: the rule files of a design, and its
     node parameters into OUT_DIR/fuzzy_controller.yaml where that file is (the package's config
-    directory: shipping a design is this one command)."""
+    directory: shipping a design is this one command). A params file that lacks one of the
+    design's parameters is refused before anything is written."""
     from agv_common.errors import ConfigError
 
     ap = argparse.ArgumentParser(prog='python -m agv_fuzzy.design', description=main.__doc__)
