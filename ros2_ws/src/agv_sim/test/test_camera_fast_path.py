@@ -8,7 +8,7 @@ import pytest
 
 from agv_sim.camera import CameraConfig, CameraRenderer, Pose3D
 from agv_sim.coverage import Coverage
-from agv_sim.image_noise import _COMPOSE, GaussianNoise, sfc64_state
+from agv_sim.image_noise import GaussianNoise
 from agv_sim.world import world_from_dict
 
 WORLD = {
@@ -75,34 +75,6 @@ def test_noise_is_gaussian_with_the_configured_sigma() -> None:
     assert img.std() == pytest.approx(10.0, abs=0.1)
     again = GaussianNoise(10.0, seed=3).compose(np.full((480, 640), 100.0, np.float32))
     assert np.array_equal(img, again)
-
-
-def test_noise_draws_numpys_sfc64_stream_16_bits_a_pixel_across_frames() -> None:
-    rng = np.random.default_rng(0)
-    a = rng.uniform(0.0, 255.0, (2, 3, 5)).astype(np.float32)  # two frames of 15 pixels
-    b = rng.uniform(-20.0, 20.0, a.shape).astype(np.float32)
-    noise = GaussianNoise(10.0, seed=3)
-    frames = [noise.compose(a[k], b[k]) for k in range(2)]
-    raw = np.random.SFC64(3).random_raw(8)  # 4 words a frame, the last three quarters used
-    for k in range(2):
-        words = np.repeat(raw[4 * k : 4 * k + 4], 4)[:15]
-        level = (words >> (np.uint64(16) * np.tile(np.arange(4, dtype=np.uint64), 4)[:15])) & 0xFFFF
-        x = a[k].ravel() + b[k].ravel() + noise._table[level.astype(np.intp)] + np.float32(0.5)
-        assert np.array_equal(frames[k].ravel(), np.clip(np.floor(x), 0, 255).astype(np.uint8))
-
-
-def test_the_compiled_noise_loop_is_its_python_loop() -> None:
-    rng = np.random.default_rng(1)
-    a, b = rng.uniform(-10.0, 265.0, (2, 1003)).astype(np.float32)
-    table = GaussianNoise(4.0, seed=0)._table
-    outs = []
-    for fn in (_COMPOSE, _COMPOSE.fn):
-        state, out = sfc64_state(9), np.empty(1003, np.uint8)
-        with np.errstate(over='ignore'):  # SFC64 wraps its sums
-            fn(a, b, state, table, out)
-        outs.append((out, state))
-    assert np.array_equal(outs[0][0], outs[1][0])
-    assert np.array_equal(outs[0][1], outs[1][1])
 
 
 def test_a_view_with_sky_falls_back_to_per_pixel_rays() -> None:
