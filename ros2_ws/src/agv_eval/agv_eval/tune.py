@@ -192,11 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     lo = [BOUNDS[k][1] for k in keys]
     hi = [BOUNDS[k][2] for k in keys]
-    fixed = dict(start.values)  # what --params leaves out
 
-    def design(x: Any) -> Design:
+    def design(x: Any) -> Design:  # what --params leaves out keeps the start's values
         tuned = {k: lo[i] + float(x[i]) * (hi[i] - lo[i]) for i, k in enumerate(keys)}
-        return Design({**fixed, **tuned})
+        return Design({**start.values, **tuned})
 
     state = out / 'state.pkl'
     hist_file = out / 'history.json'
@@ -219,10 +218,8 @@ def main(argv: list[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return 2
-        if history:  # the left-out values the run started with, whatever --start says now
-            fixed.update({k: v for k, v in history[0]['designs'][0].items() if k not in keys})
-            if 'start' in history[0]:
-                start = Design(history[0]['start'])
+        if history and 'start' in history[0]:  # the run's own start, whatever --start says now
+            start = Design(history[0]['start'])
         print(f'tune: resuming after generation {len(history)}', file=sys.stderr)
     else:
         x0 = [(start[k] - lo[i]) / (hi[i] - lo[i]) for i, k in enumerate(keys)]

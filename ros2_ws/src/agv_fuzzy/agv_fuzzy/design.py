@@ -42,7 +42,6 @@ __all__ = [
     'main',
     'rulebase_texts',
     'rulebases',
-    'set_params',
     'with_params',
     'write_design',
 ]
@@ -352,8 +351,8 @@ def load_design(path: str | Path) -> Design:
 
 def write_design(design: Design, out_dir: str | Path, note: str = '') -> list[Path]:
     """Write the design (fuzzy_design.yaml) and its three rule files into ``out_dir``; the node
-    parameters it sets are ``design.node_params()`` (``set_params`` writes them into a params
-    file)."""
+    parameters it sets are ``design.node_params()`` (``with_params`` puts them in a params
+    file's text)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -366,14 +365,9 @@ def write_design(design: Design, out_dir: str | Path, note: str = '') -> list[Pa
     return [*written, out / 'fuzzy_design.yaml']
 
 
-def set_params(path: str | Path, params: dict[str, float]) -> None:
-    """Rewrite ``key: value`` lines of a params file in place, keeping its comments; a key the
-    file does not have is an error (the file lists every parameter)."""
-    Path(path).write_text(with_params(Path(path).read_text(), params, str(path)))
-
-
 def with_params(text: str, params: dict[str, float], name: str = 'params file') -> str:
-    """``text`` (a params file) with these ``key: value`` lines rewritten (``set_params``)."""
+    """``text`` (a params file) with these ``key: value`` lines rewritten, its comments kept; a
+    key the file does not have is an error (the file lists every parameter)."""
     import re
 
     lines = text.splitlines(keepends=True)

@@ -35,7 +35,7 @@ fuzzy_controller:
     diagnostics_period_s: 1.0
     # steering law
     lookahead_m: 1.5
-    lookahead_tight_m: 1.5        # the look-ahead on tight curves (the tuned design sets these)
+    lookahead_tight_m: 1.5        # the look-ahead on tight curves (python -m agv_fuzzy.design sets these)
     lookahead_kappa_low_1pm: 0.15 # up to this |curvature| the look-ahead is lookahead_m
     lookahead_kappa_high_1pm: 0.3 # from this on it is lookahead_tight_m
     obstacle_corridor_m: 0.6  # echoes farther beside the body ask for no shift

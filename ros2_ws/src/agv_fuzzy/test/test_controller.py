@@ -24,7 +24,15 @@ from agv_fuzzy.controller import (
     planned_shift,
     scheduled_lookahead,
 )
-from agv_fuzzy.design import BOUNDS, Design, load_design, rulebase_texts, set_params
+from agv_fuzzy.design import (
+    BOUNDS,
+    Design,
+    load_design,
+    rulebase_texts,
+    with_params,
+    write_design,
+)
+from agv_fuzzy.design import main as design_main
 from agv_fuzzy.errors import RuleBaseError
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -222,9 +230,6 @@ def test_design_values_are_clamped_to_their_bounds_and_unknown_names_refused(
 
 
 def test_shipping_a_design_writes_its_rule_files_and_its_node_parameters(tmp_path: Path) -> None:
-    from agv_fuzzy.design import main as design_main
-    from agv_fuzzy.design import write_design
-
     shipped = (CONFIG / 'fuzzy_controller.yaml').read_text()
     values = load_design(CONFIG / 'fuzzy_design.yaml').values
     tuned = Design({**values, 'lookahead_tight_m': 1.3, 'shift_margin_m': 0.25, 'error_1': 0.2})
@@ -244,10 +249,10 @@ def test_shipping_a_design_writes_its_rule_files_and_its_node_parameters(tmp_pat
         assert (tmp_path / name).read_text() == text
 
 
-def test_set_params_rewrites_values_and_keeps_comments(tmp_path: Path) -> None:
-    f = tmp_path / 'p.yaml'
-    f.write_text('n:\n  ros__parameters:\n    lookahead_m: 1.5   # why\n    other: 2\n')
-    set_params(f, {'lookahead_m': 1.25})
-    assert f.read_text().splitlines()[2] == '    lookahead_m: 1.25   # why'
+def test_with_params_rewrites_values_and_keeps_comments() -> None:
+    text = 'n:\n  ros__parameters:\n    lookahead_m: 1.5   # why\n    other: 2\n'
+    assert (
+        with_params(text, {'lookahead_m': 1.25}).splitlines()[2] == '    lookahead_m: 1.25   # why'
+    )
     with pytest.raises(ValueError, match="'missing'"):
-        set_params(f, {'missing': 1.0})
+        with_params(text, {'missing': 1.0})
