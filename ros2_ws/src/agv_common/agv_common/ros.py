@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import faulthandler
 import math
 import os
 import sys
@@ -333,12 +334,18 @@ def node_main(factory: Callable[[], N], args: list[str] | None = None) -> int:
             guard = threading.Timer(_SHUTDOWN_GRACE_S, _exit_now, args=(status,))
             guard.daemon = True
             guard.start()
+            # A wait that holds the GIL starves that timer: rclpy's destroy_when_not_in_use
+            # spinning in C++ kept a cart_sim at full CPU for 20 minutes after a test's SIGINT.
+            # faulthandler's watchdog is a C thread: it prints every thread's stack and ends
+            # the process (status 1).
+            faulthandler.dump_traceback_later(2 * _SHUTDOWN_GRACE_S, exit=True)
             try:
                 if node is not None:
                     node.destroy_node()
                 rclpy.try_shutdown()
             finally:
                 guard.cancel()
+                faulthandler.cancel_dump_traceback_later()
     return status
 
 

@@ -80,6 +80,43 @@ def test_unknown_overrides_are_refused_but_qos_overrides_pass() -> None:
         rclpy.try_shutdown(context=ctx)
 
 
+def test_a_shutdown_that_hangs_holding_the_gil_still_ends_the_process() -> None:
+    """As rclpy's destroy_when_not_in_use was seen to spin in C++: the GIL is never given up
+    (emulated by a switch interval longer than the test), so no Python thread can end it."""
+    import signal
+
+    code = """
+import sys
+from rclpy.node import Node
+from agv_common.ros import node_main
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.create_timer(0.05, lambda: print('up', flush=True))
+
+    def destroy_node(self):
+        sys.setswitchinterval(1000.0)
+        while True:
+            pass
+
+sys.exit(node_main(Stuck))
+"""
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
+    p = subprocess.Popen(
+        [sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == b'up'
+        p.send_signal(signal.SIGINT)
+        assert p.wait(timeout=60) == 1  # faulthandler's exit, after 10 s
+        err = p.stderr.read()
+        assert b'Timeout (0:00:10)!' in err and b'destroy_node' in err  # where it hung
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
 def test_a_shutdown_that_hangs_in_rclpy_still_ends_the_process() -> None:
     import signal
 
