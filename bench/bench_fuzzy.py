@@ -19,7 +19,7 @@ import numpy as np
 from figures import Figure
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ('agv_common', 'agv_fuzzy'):
+for pkg in ('agv_common', 'agv_follower', 'agv_fuzzy', 'agv_baselines'):
     p = str(ROOT / 'ros2_ws/src' / pkg)
     if p not in sys.path:
         sys.path.insert(0, p)
@@ -76,7 +76,11 @@ def _engine_figures() -> Iterator[Figure]:
     yield Figure('fuzzy.batch_max_abs_error', float(batch_err), 'output units')
 
 
-def _node_figures() -> Iterator[Figure]:
+def _node_figures(prefix: str = 'fuzzy', node_class: str = 'fuzzy') -> Iterator[Figure]:
+    """The step of a node fed three window points and six ranges every 50 ms, at its own rate:
+    each step wakes the process after 50 ms asleep, so it runs with cold caches (``node_class``
+    'pure_pursuit' gives the same figure for the pure pursuit law, a few lines of arithmetic:
+    what waking costs on this machine)."""
     import math
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -86,13 +90,14 @@ def _node_figures() -> Iterator[Figure]:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Range
 
+    from agv_baselines.pure_pursuit_node import PurePursuitNode
     from agv_common.ros import make_executor
     from agv_fuzzy.fuzzy_controller_node import FuzzyControllerNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100)))
     ex = make_executor(ctx)
-    node = FuzzyControllerNode(context=ctx)
+    node = (PurePursuitNode if node_class == 'pure_pursuit' else FuzzyControllerNode)(context=ctx)
     probe = rclpy.create_node('bench_probe', context=ctx)
     # The tracker's three window points (line_input chord, the default): the law runs each step.
     points = probe.create_publisher(PolygonStamped, 'line/points', 10)
@@ -139,12 +144,13 @@ def _node_figures() -> Iterator[Figure]:
         probe.destroy_node()
         ex.shutdown()
         rclpy.try_shutdown(context=ctx)
-    yield Figure('fuzzy.node_step_median_us', times[len(times) // 2] * 1e6, 'us')
-    yield Figure('fuzzy.node_step_p95_us', times[int(0.95 * (len(times) - 1))] * 1e6, 'us')
-    yield Figure('fuzzy.node_steps_measured', float(len(times)), 'steps')
-    yield Figure('fuzzy.node_steps_steered', float(steered[0]), 'steps')  # the law ran
+    yield Figure(f'{prefix}.node_step_median_us', times[len(times) // 2] * 1e6, 'us')
+    yield Figure(f'{prefix}.node_step_p95_us', times[int(0.95 * (len(times) - 1))] * 1e6, 'us')
+    yield Figure(f'{prefix}.node_steps_measured', float(len(times)), 'steps')
+    yield Figure(f'{prefix}.node_steps_steered', float(steered[0]), 'steps')  # the law ran
 
 
 def run() -> Iterator[Figure]:
     yield from _engine_figures()
     yield from _node_figures()
+    yield from _node_figures('baselines.pure_pursuit', 'pure_pursuit')

@@ -90,13 +90,15 @@ class LineSample(NamedTuple):
 
 
 class Echo(NamedTuple):
-    """One fresh echo: the sonar, its range [m] and the echo's point on the beam axis in
-    base_link [m]."""
+    """One fresh echo: the sonar, its range [m], the echo's point on the beam axis in base_link
+    [m] (base_link where the sonar heard it), and its stamp [s]. A sonar fires a few times a
+    second, so the same echo stays fresh for several control steps."""
 
     name: str
     range_m: float
     x_m: float
     y_m: float
+    stamp_s: float = math.nan
 
 
 def _on_axis(e: Echo) -> tuple[float, float]:
@@ -117,6 +119,7 @@ class Percept(NamedTuple):
     # echo, it would have been heard there). Computed on demand: only a law that places
     # obstacles asks.
     arc_middle: Callable[[Echo], tuple[float, float]] = _on_axis
+    now_s: float = math.nan  # the step's instant (node clock) [s]
 
 
 def chord_sample(points: list[tuple[float, float]], stamp_s: float) -> LineSample | None:
@@ -274,7 +277,7 @@ class Perception:
                 continue
             if math.isinf(r[0]):
                 continue
-            e = Echo(name, r[0], mx + r[0] * c, my + r[0] * s)
+            e = Echo(name, r[0], mx + r[0] * c, my + r[0] * s, r[1])
             echoes.append(e)
             nearest = min(nearest, e.range_m)
             if e.x_m > 0.0 and abs(e.y_m) <= half:
@@ -296,4 +299,5 @@ class Perception:
             gap,
             blind,
             self._arc_middles(heard),
+            now_s,
         )

@@ -10,12 +10,14 @@ weighs the engines by those grades:
 - the error is the line's offset at a look-ahead that may change with the line's curvature
   (``scheduled_lookahead``; shipped as one look-ahead);
 - obstacles are placed in the line's frame (travel along it, offset from it) from the sonar
-  echoes (agv_follower.sightings): an echo within ``shift_latch_m`` of the body front joins the
-  obstacle it gates to (``sighting_gate_m``), whose centre is refitted to all its echoes and
-  remembered until the body is past it (the sonars do not see beside the body); a farther one,
-  whose side the sonars and the first frames of a curve still misjudge, counts only while
-  heard. Echoes farther than ``obstacle_corridor_m`` beside the body are beside the way the cart
-  heads (a barrel beyond a corner) and place nothing;
+  echoes (agv_follower.sightings), each from where its sonar was when it heard it (its stamp):
+  an echo within ``shift_latch_m`` of the body front joins, once, the obstacle it gates to
+  (``sighting_gate_m``), whose centre is refitted to all its echoes and remembered until the
+  body is past it (the sonars do not see beside the body); one heard once counts only while
+  that echo is fresh, until a second confirms it. A farther echo, whose side the sonars and
+  the first frames of a curve still misjudge, counts only while heard. Echoes farther than
+  ``obstacle_corridor_m`` beside the body are beside the way the cart heads (a barrel beyond a
+  corner) and place nothing;
 - each obstacle's face, measured from the line (its ``side``) and from the body front
   (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and a speed
   (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``) is held
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from pathlib import Path
 from typing import NamedTuple
 
@@ -115,10 +118,10 @@ class ControllerConfig(FollowerConfig):
         5.0,
     )
     shift_latch_m: float = param(
-        2.0,
+        3.5,
         'an echo this near the body front is remembered until the body is past it (the sonars '
-        'do not see beside the body); a farther one, whose side the sonars and the first frames '
-        'of a curve still misjudge, counts only while it is heard [m]',
+        'do not see beside the body), once a second confirms it; a farther one, whose side the '
+        'sonars and the first frames of a curve still misjudge, counts only while it is heard [m]',
         0.0,
         20.0,
     )
@@ -251,6 +254,11 @@ def planned_shift(passes: list[Pass], at_m: float, ramp_m: float) -> float:
     return float(np.interp(at_m, xs, ys))
 
 
+# Steps kept at most: sonar_timeout_s decides (20 steps at 20 Hz); this bounds a stalled clock.
+# An echo older than every step kept is placed from the oldest.
+_MAX_POSES = 256
+
+
 class FuzzyLaw:
     """The fuzzy controller's steering law (agv_follower.SteeringLaw)."""
 
@@ -270,6 +278,9 @@ class FuzzyLaw:
         self.shift_m = 0.0  # this step's shift of the followed line (+ = keep left of it) [m]
         self._travel_m = 0.0  # travel so far, from the speed commands [m]
         self._seen: list[Sighting] = []  # obstacles heard near, until the body is past
+        # (instant, travel, line) of recent steps: where the sonars were when an echo was heard
+        self._poses: deque[tuple[float, float, LineSample]] = deque()
+        self._fused: dict[str, tuple[float, Heard]] = {}  # per sonar: its last echo fused
         compile_arc_kernel()  # while the node starts, not at the first echo
         compile_fit_kernel()
         mounts = zip(cfg.sonar_x_m, cfg.sonar_y_m, cfg.sonar_yaws_rad, strict=False)
@@ -303,6 +314,20 @@ class FuzzyLaw:
             return (p.angle_rate_rps + self._yaw) / speed_mps
         return 0.0
 
+    def _pose_at(self, stamp_s: float) -> tuple[float, LineSample]:
+        """(travel, line) when base_link was where it heard an echo stamped ``stamp_s``: the
+        travel interpolated between the steps either side, the line of the nearer one (the
+        current step's for an echo stamped now or not at all)."""
+        t1, travel1, line1 = self._poses[-1]
+        if not stamp_s < t1:
+            return travel1, line1
+        for t0, travel0, line0 in reversed(self._poses):
+            if t0 <= stamp_s:
+                w = (stamp_s - t0) / (t1 - t0)
+                return travel0 + w * (travel1 - travel0), line0 if w < 0.5 else line1
+            t1, travel1, line1 = t0, travel0, line0
+        return travel1, line1  # older than every step kept
+
     def _obstacle_shift(
         self, line: LineSample, p: Percept, speed_mps: float, dt_s: float, lookahead_m: float
     ) -> tuple[float, float, bool]:
@@ -310,6 +335,15 @@ class FuzzyLaw:
         cfg = self.cfg
         self._travel_m += speed_mps * dt_s
         travel = self._travel_m
+        poses = self._poses
+        if not math.isfinite(p.now_s) or (poses and p.now_s < poses[-1][0]):
+            poses.clear()  # no instant, or the clock went back (a bag looped): start over
+            self._fused.clear()
+        poses.append((p.now_s, travel, line))
+        while len(poses) > _MAX_POSES or (
+            len(poses) > 1 and poses[1][0] <= p.now_s - cfg.sonar_timeout_s
+        ):
+            poses.popleft()  # older than any fresh echo
         radius = cfg.obstacle_radius_m
         reach = cfg.body_half_width_m + cfg.obstacle_corridor_m
         half = cfg.body_front_m + cfg.shift_margin_m  # base_link to a body end, and a margin
@@ -319,27 +353,44 @@ class FuzzyLaw:
         self._seen = [q for q in self._seen if q.s_m + radius + half > travel]
         near: list[Heard] = []
         far: list[Sighting] = []  # this step's only
+        current: set[Heard] = set()  # what each sonar's fresh echo, latched, was placed as
         for e in p.echoes:
             # Where along its arc the obstacle is, one echo cannot tell: the middle of the
             # part of the arc no other sonar rules out stands for it until others are heard.
             ex, ey = p.arc_middle(e)
             if abs(ey) > reach:
                 continue  # beside the way the cart heads: it passes whatever the line does
+            latched = ex - cfg.body_front_m <= cfg.shift_latch_m
+            last = self._fused.get(e.name)
+            if latched and last is not None and e.stamp_s <= last[0]:
+                current.add(last[1])  # fused at an earlier step: a sonar fires a few times a
+                continue  # second, so one echo stays fresh for several steps
+            # Once, and from where the sonar was when it heard it: joined again at every step
+            # it stays fresh, it was placed up to 0.5 m further on (1.2 m/s, 0.4 s between a
+            # sonar's firings); its stamp also takes off the step and the serial line's delay.
+            at_travel, at_line = self._pose_at(e.stamp_s)
             mx, my, yaw = self._mounts[e.name]
             h = Heard(
-                *to_line_frame(line, travel, mx, my),
-                math.cos(yaw - line.angle_rad),
-                math.sin(yaw - line.angle_rad),
+                *to_line_frame(at_line, at_travel, mx, my),
+                math.cos(yaw - at_line.angle_rad),
+                math.sin(yaw - at_line.angle_rad),
                 e.range_m,
-                *to_line_frame(line, travel, ex, ey),
+                *to_line_frame(at_line, at_travel, ex, ey),
             )
-            if ex - cfg.body_front_m <= cfg.shift_latch_m:
+            if latched:
                 near.append(h)
+                current.add(h)
+                self._fused[e.name] = (e.stamp_s, h)
             else:
                 far.append(Sighting.first(h, radius))
         if near:
             self._seen = fuse(self._seen, near, cfg.sighting_gate_m, radius, self._half_fov)
-        faces = [q.face(radius) for q in (*self._seen, *far)]
+        # An obstacle heard once counts only while that echo is its sonar's fresh one: one
+        # echo's place (its arc's middle) can be far off, beyond a corner most (measured on
+        # `angular`: a single echo placed a barrel 1.7 m beside the line on it, and the held
+        # pass put the cart 0.61 m off the line); a second echo confirms it.
+        heard = [q for q in self._seen if len(q.heard) > 1 or q.heard[0] in current]
+        faces = [q.face(radius) for q in (*heard, *far)]
         if not faces:
             self.shift_m = 0.0
             return 0.0, 1.0, True

@@ -89,7 +89,7 @@ BOUNDS: dict[str, tuple[float, float, float]] = {
     # the pass the law plans from the obstacle engine's shifts (fuzzy_controller parameters)
     'shift_ramp_m': (3.0, 1.0, 6.0),
     'shift_margin_m': (0.2, 0.0, 0.8),
-    'shift_latch_m': (2.0, 0.5, 5.0),
+    'shift_latch_m': (3.5, 0.5, 5.0),
     # supervisor memberships (agv_follower parameters)
     'curve_angle_low_rad': (0.5, 0.05, 0.8),
     'curve_angle_width_rad': (0.2, 0.02, 0.8),  # high = low + this

@@ -40,7 +40,7 @@ fuzzy_controller:
     lookahead_kappa_high_1pm: 0.3 # from this on it is lookahead_tight_m
     obstacle_corridor_m: 0.6  # echoes farther beside the body ask for no shift
     max_shift_m: 0.6          # a body 1.2 m wide stays 0.3 m inside a 1.5 m lane
-    shift_latch_m: 2.0        # nearer echoes place obstacles remembered until the body is past
+    shift_latch_m: 3.5        # nearer echoes place obstacles, held (once confirmed) until passed
     sighting_gate_m: 0.6      # an echo this near a remembered obstacle is that obstacle
     shift_ramp_m: 3.0         # the planned offset ramps in and out over this travel
     obstacle_radius_m: 0.3    # obstacles are fitted as circles of this radius

@@ -37,7 +37,7 @@ design:
   o_speed_mid: 0.7
   shift_ramp_m: 3.0
   shift_margin_m: 0.2
-  shift_latch_m: 2.0
+  shift_latch_m: 3.5
   curve_angle_low_rad: 0.5
   curve_angle_width_rad: 0.2
   obstacle_near_m: 1.0

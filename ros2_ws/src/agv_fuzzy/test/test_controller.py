@@ -60,8 +60,8 @@ def _law() -> FuzzyLaw:
     return FuzzyLaw(ControllerConfig(), *ENGINES)
 
 
-def _percept(*echoes: Echo) -> Percept:
-    return Percept(None, 0.0, 0.0, echoes, math.inf, math.inf, False)
+def _percept(*echoes: Echo, now: float = math.nan) -> Percept:
+    return Percept(None, 0.0, 0.0, echoes, math.inf, math.inf, False, now_s=now)
 
 
 ON_LINE = LineSample(0.0, 0.0, 0.0, 0.0, 0.0)
@@ -132,26 +132,67 @@ def test_the_curve_membership_blends_in_the_sharp_curve_engine() -> None:
     assert curve.speed_fraction < alone.speed_fraction  # the sharp-curve engine is slower
 
 
-def _echo(x: float, y: float) -> Echo:
-    return Echo('center_right', math.hypot(x - 1.2, y), x, y)
+def _echo(x: float, y: float, stamp: float = math.nan) -> Echo:
+    return Echo('center_right', math.hypot(x - 1.2, y), x, y, stamp)
 
 
 def test_a_barrel_right_of_the_line_shifts_the_followed_line_left_while_the_body_passes() -> None:
     law = _law()
     m = Memberships(1.0, 0.0)
     # A barrel centred 0.9 m right of the line (its side 0.6 m from it): its front, which the
-    # sonar hears, 1 m ahead of the body front.
-    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.9)), m, 1.0, 0.05)
+    # sonar hears, 1 m ahead of the body front; then heard again, 0.05 m nearer.
+    s = law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 0.0), now=0.0), m, 1.0, 0.05)
     assert law.shift_m == pytest.approx(-0.6 + 0.6 + Design()['clearance_m'], abs=0.06)
     assert s.value > 0.0  # steer left, away from it
     assert s.speed_fraction < 1.0
+    law.steer(ON_LINE, _percept(_echo(2.15, -0.9, 0.05), now=0.05), m, 1.0, 0.05)
     held = law.shift_m
+    assert len(law._seen[0].heard) == 2 and held > 0.3  # confirmed: the fit moved it a little
     for _ in range(40):  # 2 m at 1 m/s, unheard: the body is abreast of it
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
     assert law.shift_m == pytest.approx(held, abs=0.02)
     for _ in range(60):  # 3 m more: the body is past it, and it is let go
         law.steer(ON_LINE, _percept(), m, 1.0, 0.05)
     assert law.shift_m == 0.0
+
+
+def test_an_echo_fresh_for_several_steps_is_placed_once_from_where_it_was_heard() -> None:
+    # A sonar fires a few times a second; its echo stays fresh for several 20 Hz steps, while
+    # the cart drives on at 1 m/s. It joins its obstacle once, from where the sonar heard it.
+    m = Memberships(1.0, 0.0)
+    law = _law()
+    for k in range(6):
+        law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 0.0), now=0.05 * k), m, 1.0, 0.05)
+    (sighting,) = law._seen
+    assert len(sighting.heard) == 1
+    # Heard 0.1 s before the step (0.1 m back): the obstacle is 0.1 m nearer than one heard at
+    # the step's instant at the same range.
+    late, now = _law(), _law()
+    for law, stamp in ((late, 0.1), (now, 0.2)):
+        law.steer(ON_LINE, _percept(now=0.1), m, 1.0, 0.1)
+        law.steer(ON_LINE, _percept(_echo(2.2, -0.9, stamp), now=0.2), m, 1.0, 0.1)
+    assert now._seen[0].s_m - late._seen[0].s_m == pytest.approx(0.1, abs=1e-9)
+
+
+def test_an_obstacle_heard_once_counts_only_while_that_echo_is_fresh() -> None:
+    # One echo's place (the middle of its arc) can be far off; a second one confirms it.
+    m = Memberships(1.0, 0.0)
+    law = _law()
+    law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 0.0), now=0.0), m, 1.0, 0.05)
+    law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 0.0), now=0.05), m, 1.0, 0.05)
+    assert law.shift_m > 0.3
+    law.steer(ON_LINE, _percept(now=0.1), m, 1.0, 0.05)  # the sonar heard nothing since
+    assert law.shift_m == 0.0
+    assert len(law._seen) == 1  # remembered: a second echo would confirm it
+
+
+def test_echoes_after_the_clock_went_back_are_heard() -> None:
+    # A looped bag or a restarted simulation: stamps start over below the last one fused.
+    m = Memberships(1.0, 0.0)
+    law = _law()
+    law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 5.0), now=5.0), m, 1.0, 0.05)
+    law.steer(ON_LINE, _percept(_echo(2.15, -0.9, 1.0), now=1.0), m, 1.0, 0.05)
+    assert len(law._seen[0].heard) == 2
 
 
 def test_the_plan_holds_each_pass_ramps_between_them_and_lets_go() -> None:
