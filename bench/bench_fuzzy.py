@@ -76,11 +76,11 @@ def _engine_figures() -> Iterator[Figure]:
     yield Figure('fuzzy.batch_max_abs_error', float(batch_err), 'output units')
 
 
-def _node_figures(prefix: str = 'fuzzy', node_class: str = 'fuzzy') -> Iterator[Figure]:
-    """The step of a node fed three window points and six ranges every 50 ms, at its own rate:
-    each step wakes the process after 50 ms asleep, so it runs with cold caches (``node_class``
-    'pure_pursuit' gives the same figure for the pure pursuit law, a few lines of arithmetic:
-    what waking costs on this machine)."""
+def _node_figures(prefix: str = 'fuzzy', law: str = 'fuzzy') -> Iterator[Figure]:
+    """The step of a node fed three window points and six ranges every 50 ms (echoes half the
+    time), at its own rate: each step wakes the process after 50 ms asleep, so it runs with cold
+    caches. ``law`` 'pure_pursuit' gives the same figure for the pure pursuit law, a few lines of
+    arithmetic: what waking costs on this machine."""
     import math
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -97,7 +97,7 @@ def _node_figures(prefix: str = 'fuzzy', node_class: str = 'fuzzy') -> Iterator[
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100)))
     ex = make_executor(ctx)
-    node = (PurePursuitNode if node_class == 'pure_pursuit' else FuzzyControllerNode)(context=ctx)
+    node = {'fuzzy': FuzzyControllerNode, 'pure_pursuit': PurePursuitNode}[law](context=ctx)
     probe = rclpy.create_node('bench_probe', context=ctx)
     # The tracker's three window points (line_input chord, the default): the law runs each step.
     points = probe.create_publisher(PolygonStamped, 'line/points', 10)

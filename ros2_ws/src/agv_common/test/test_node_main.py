@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -80,47 +82,7 @@ def test_unknown_overrides_are_refused_but_qos_overrides_pass() -> None:
         rclpy.try_shutdown(context=ctx)
 
 
-def test_a_shutdown_that_hangs_holding_the_gil_still_ends_the_process() -> None:
-    """As rclpy's destroy_when_not_in_use was seen to spin in C++: the GIL is never given up
-    (emulated by a switch interval longer than the test), so no Python thread can end it."""
-    import signal
-
-    code = """
-import sys
-from rclpy.node import Node
-from agv_common.ros import node_main
-
-class Stuck(Node):
-    def __init__(self):
-        super().__init__('stuck')
-        self.create_timer(0.05, lambda: print('up', flush=True))
-
-    def destroy_node(self):
-        sys.setswitchinterval(1000.0)
-        while True:
-            pass
-
-sys.exit(node_main(Stuck))
-"""
-    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
-    p = subprocess.Popen(
-        [sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
-    try:
-        assert p.stdout is not None and p.stdout.readline().strip() == b'up'
-        p.send_signal(signal.SIGINT)
-        assert p.wait(timeout=60) == 1  # faulthandler's exit, after 10 s
-        err = p.stderr.read()
-        assert b'Timeout (0:00:10)!' in err and b'destroy_node' in err  # where it hung
-    finally:
-        if p.poll() is None:
-            p.kill()
-
-
-def test_a_shutdown_that_hangs_in_rclpy_still_ends_the_process() -> None:
-    import signal
-
-    code = """
+_STUCK = """
 import sys, time
 from rclpy.node import Node
 from agv_common.ros import node_main
@@ -131,10 +93,16 @@ class Stuck(Node):
         self.create_timer(0.05, lambda: print('up', flush=True))
 
     def destroy_node(self):
-        time.sleep(60)  # what rclpy's destroy_node was seen doing after a SIGINT
+{body}
 
 sys.exit(node_main(Stuck))
 """
+
+
+def _interrupt_stuck_node(destroy_body: str, timeout_s: float) -> tuple[int, bytes]:
+    """A node whose destroy_node runs ``destroy_body``, run by node_main in its own process and
+    sent SIGINT once it is up: its exit status and stderr."""
+    code = _STUCK.format(body=textwrap.indent(textwrap.dedent(destroy_body), ' ' * 8))
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)}
     p = subprocess.Popen(
         [sys.executable, '-c', code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
@@ -142,8 +110,31 @@ sys.exit(node_main(Stuck))
     try:
         assert p.stdout is not None and p.stdout.readline().strip() == b'up'
         p.send_signal(signal.SIGINT)
-        assert p.wait(timeout=30) == 0  # within the 60 s the node would sleep
-        assert b'shutdown still waiting in rclpy after 5 s; exiting' in p.stderr.read()
+        status = p.wait(timeout=timeout_s)
+        assert p.stderr is not None
+        return status, p.stderr.read()
     finally:
         if p.poll() is None:
             p.kill()
+
+
+def test_a_shutdown_that_hangs_holding_the_gil_still_ends_the_process() -> None:
+    """As rclpy's destroy_when_not_in_use was seen to spin in C++: the GIL is never given up
+    (emulated by a switch interval longer than the test), so no Python thread can end it."""
+    status, err = _interrupt_stuck_node(
+        """
+        sys.setswitchinterval(1000.0)
+        while True:
+            pass
+        """,
+        60.0,
+    )
+    assert status == 1  # faulthandler's exit, after 10 s
+    assert b'Timeout (0:00:10)!' in err and b'destroy_node' in err  # where it hung
+
+
+def test_a_shutdown_that_hangs_in_rclpy_still_ends_the_process() -> None:
+    # What rclpy's destroy_node was seen doing after a SIGINT; it ends within the 60 s.
+    status, err = _interrupt_stuck_node('time.sleep(60)', 30.0)
+    assert status == 0
+    assert b'shutdown still waiting in rclpy after 5 s; exiting' in err

@@ -1,12 +1,14 @@
-"""Strict JSON for what the evaluation writes (metrics.json, runlog.json, run_scenario's line)."""
+"""Strict JSON for what the evaluation writes (metrics.json, runlog.json, run_scenario's line),
+and the one way it replaces a file: whole or not at all."""
 
 from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
-__all__ = ['dumps_json']
+__all__ = ['dumps_json', 'write_atomic']
 
 
 def _plain(v: Any) -> Any:
@@ -28,3 +30,11 @@ def _plain(v: Any) -> Any:
 def dumps_json(doc: Any, **kwargs: Any) -> str:
     """Strict JSON (RFC 8259): what has no value is null, never a bare NaN that parsers reject."""
     return json.dumps(_plain(doc), allow_nan=False, **kwargs)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """``path`` holds ``data`` or what it held before, never part of it: a run stopped while
+    writing leaves no half file for the next reader."""
+    tmp = path.with_name(path.name + '.tmp')
+    tmp.write_bytes(data)
+    tmp.replace(path)

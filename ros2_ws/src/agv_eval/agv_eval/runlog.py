@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agv_eval.errors import RunLogError
-from agv_eval.jsonio import dumps_json
+from agv_eval.jsonio import dumps_json, write_atomic
 
 __all__ = ['CHANNELS', 'Recorder', 'RunLog', 'load_runlog']
 
@@ -55,9 +55,7 @@ class RunLog:
         p = Path(path)
         try:
             p.parent.mkdir(parents=True, exist_ok=True)
-            tmp = p.with_suffix(p.suffix + '.tmp')
-            tmp.write_text(dumps_json(self.to_dict()), encoding='utf-8')
-            tmp.replace(p)
+            write_atomic(p, dumps_json(self.to_dict()).encode())
         except OSError as err:
             msg = f'cannot write run log {p}: {err}'
             raise RunLogError(msg) from None

@@ -30,6 +30,7 @@ from typing import Any
 
 from agv_eval.course import find_course, load_course
 from agv_eval.errors import EvalError
+from agv_eval.jsonio import write_atomic
 from agv_eval.sweep import FILES_DIR, RunSpec, _start_ray, run_specs
 
 __all__ = ['TRAIN', 'VALIDATE', 'main', 'run_cost']
@@ -71,12 +72,6 @@ def _specs(design: Any, courses: list[Any], seeds: list[int], label: str) -> lis
         for c in courses
         for s in seeds
     ]
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + '.tmp')
-    tmp.write_bytes(data)
-    tmp.replace(path)
 
 
 def _plot(history: list[dict[str, Any]], path: Path) -> None:
@@ -254,8 +249,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             # History first: a run stopped between the two writes resumes from the state,
             # which cuts the history back to the generations it has told.
-            _write_atomic(hist_file, (json.dumps(history, indent=1) + '\n').encode())
-            _write_atomic(state, pickle.dumps(es))
+            write_atomic(hist_file, (json.dumps(history, indent=1) + '\n').encode())
+            write_atomic(state, pickle.dumps(es))
             _plot(history, out / 'cost.png')
         flat = [(c, h['designs'][i]) for h in history for i, c in enumerate(h['costs'])]
         best_cost, best_values = min(flat, key=lambda t: t[0])
