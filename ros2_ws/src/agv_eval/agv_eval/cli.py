@@ -82,6 +82,20 @@ def _report(args: argparse.Namespace) -> int:
 
     paths = [find_course(c) for c in args.courses] if args.courses else shipped_courses()
     courses = [load_course(p) for p in paths]
+    setups: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {}
+    notes: list[str] = []
+    if args.design:
+        from agv_eval.tune import design_setup
+        from agv_fuzzy.design import load_design
+
+        if args.existing or 'fuzzy' not in args.controllers:
+            msg = '--design sets the fuzzy controller of the runs: with --existing, or without '
+            raise ConfigError(msg + 'fuzzy in --controllers, it would change nothing')
+        setups['fuzzy'] = design_setup(load_design(args.design))
+        notes.append(
+            f'The fuzzy controller ran the design `{args.design}` (its rule bases and parameters; '
+            'scripts/tune writes such files), not the shipped one.'
+        )
     Path(args.out).mkdir(parents=True, exist_ok=True)  # before the runs, not after them
     if args.existing:
         names = {c.name for c in courses}
@@ -102,8 +116,9 @@ def _report(args: argparse.Namespace) -> int:
         ray_address=args.ray_address,
         reuse=args.reuse,
         run_timeout_s=args.run_timeout,
+        setups=setups,
     )
-    path = write_report(rows, Path(args.out), courses)
+    path = write_report(rows, Path(args.out), courses, notes)
     print(f'report: {path}', file=sys.stderr)
     print(path)
     return 0
@@ -159,6 +174,12 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=None,
         help='wall seconds before a run counts as hung (default: 120 + 4 x its sim time)',
+    )
+    p.add_argument(
+        '--design',
+        default='',
+        help="the fuzzy controller runs this design file ('design:' parameter: value; "
+        'scripts/tune writes one) instead of the shipped rule bases',
     )
     p.add_argument('--reuse', action='store_true', help='keep runs whose metrics.json exists')
     p.add_argument(

@@ -8,6 +8,7 @@ rewritten without re-running (``reuse``).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -103,8 +104,11 @@ def _beats(course: str, name: str, b: dict[str, Any], fz: dict[str, Any]) -> lis
     return []
 
 
-def write_report(rows: list[dict[str, Any]], out_root: Path, courses: list[Course]) -> Path:
-    """``out_root/report.md``: one Table-1-style table per course, and where baselines win."""
+def write_report(
+    rows: list[dict[str, Any]], out_root: Path, courses: list[Course], notes: Iterable[str] = ()
+) -> Path:
+    """``out_root/report.md``: one Table-1-style table per course, and where baselines win;
+    ``notes`` (e.g. which design the fuzzy controller ran) as paragraphs after the intro."""
     summ = summarise(rows)
     ctrls = sorted({c for _, c in summ}, key=lambda c: (c != 'fuzzy', c))
     lines = [
@@ -116,6 +120,8 @@ def write_report(rows: list[dict[str, Any]], out_root: Path, courses: list[Cours
         'time when the run never settled).',
         '',
     ]
+    for note in notes:
+        lines += [note, '']
     wins: list[str] = []
     for course in courses:
         here = [c for c in ctrls if (course.name, c) in summ]

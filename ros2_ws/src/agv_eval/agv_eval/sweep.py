@@ -22,7 +22,7 @@ import socket
 import sys
 import tempfile
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -162,10 +162,13 @@ def sweep(
     reuse: bool = False,
     run_timeout_s: float | None = None,
     progress: bool = True,
+    setups: Mapping[str, tuple[str, tuple[tuple[str, str], ...]]] | None = None,
 ) -> list[dict[str, Any]]:
     """Every course x controller x seed on Ray; rows are the runs' metrics.json documents, or
     ``{course, controller, seed, error}`` for a run that failed twice. Unavailable controllers
-    are skipped with their reason. ``jobs``: runs at once (default: every CPU of the cluster).
+    are skipped with their reason. ``setups``: per controller, the ``RunSpec`` overrides and
+    files its runs take (a fuzzy design: ``agv_eval.tune.design_setup``); the others run with
+    their params files. ``jobs``: runs at once (default: every CPU of the cluster).
     Where this process has initialised Ray already, that Ray is used (and ``ray_address`` is
     not); otherwise a local one is started, or ``ray_address`` joined, and left at the end."""
     from agv_eval.registry import available
@@ -174,8 +177,9 @@ def sweep(
     skipped = {c: why for c in controllers if (why := available(c))}
     for c, why in skipped.items():
         print(f'sweep: skipping controller {c}: {why}', file=sys.stderr)
+    setups = setups or {}
     specs = [
-        RunSpec(co.name, str(co.path), c, s, co.duration_s)
+        RunSpec(co.name, str(co.path), c, s, co.duration_s, '', *setups.get(c, ('', ())))
         for co in courses
         for c in controllers
         if c not in skipped

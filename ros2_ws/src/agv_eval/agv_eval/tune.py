@@ -33,7 +33,7 @@ from agv_eval.errors import EvalError
 from agv_eval.jsonio import write_atomic
 from agv_eval.sweep import FILES_DIR, RunSpec, _start_ray, run_specs
 
-__all__ = ['TRAIN', 'VALIDATE', 'main', 'run_cost']
+__all__ = ['TRAIN', 'VALIDATE', 'design_setup', 'main', 'run_cost']
 
 TRAIN = ['hairpin', 's_curve', 'obstacle_curve', 'chicane', 'extreme', 'angular']
 VALIDATE = ['curved', 'dashed', 'hill', 'straight']
@@ -62,11 +62,18 @@ def run_cost(doc: dict[str, Any]) -> float:
     )
 
 
-def _specs(design: Any, courses: list[Any], seeds: list[int], label: str) -> list[RunSpec]:
+def design_setup(design: Any) -> tuple[str, tuple[tuple[str, str], ...]]:
+    """What a fuzzy run of ``design`` (an ``agv_fuzzy.design.Design``) takes: the node
+    overrides (``RunSpec.overrides``: its parameters, and its rule files as ``rules_dir``) and
+    the rule files (``RunSpec.files``)."""
     from agv_fuzzy.design import rulebase_texts
 
     over = json.dumps({'fuzzy_controller': {'rules_dir': FILES_DIR, **design.node_params()}})
-    files = tuple(sorted(rulebase_texts(design).items()))
+    return over, tuple(sorted(rulebase_texts(design).items()))
+
+
+def _specs(design: Any, courses: list[Any], seeds: list[int], label: str) -> list[RunSpec]:
+    over, files = design_setup(design)
     return [
         RunSpec(c.name, str(c.path), 'fuzzy', s, c.duration_s, label, over, files)
         for c in courses

@@ -13,6 +13,8 @@ from agv_eval.cli import main
         (['run', 'curved', '--mode', 'in-process', '--out', '/proc/agv'], 'cannot write /proc/agv'),
         (['report', '--courses', 'curved', '--out', '/proc/agv'], 'cannot write /proc/agv'),
         (['run', '/nonexistent.yaml'], "no course '/nonexistent.yaml'"),
+        (['report', '--design', '/nonexistent.yaml'], 'cannot read the design'),
+        (['report', '--design', 'x.yaml', '--controllers', 'pid'], 'without fuzzy'),
     ],
 )
 def test_bad_input_is_one_line_and_status_2(

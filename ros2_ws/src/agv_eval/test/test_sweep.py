@@ -153,6 +153,34 @@ def ray_local():
     ray.shutdown()
 
 
+@pytest.mark.slow
+def test_report_design_drives_the_fuzzy_controller_by_that_design(
+    ray_local, courses, tmp_path
+) -> None:
+    """The shipped design given as a file drives exactly as the shipped rule files do, another
+    design differently, and the report names the design that ran."""
+    from agv_common.share import share_path
+
+    shipped = share_path('agv_fuzzy', 'config', 'fuzzy_design.yaml')
+    doc = yaml.safe_load(shipped.read_text())
+    doc['design']['lookahead_m'] = doc['design']['lookahead_tight_m'] = 0.8
+    other = tmp_path / 'short_lookahead.yaml'
+    other.write_text(yaml.safe_dump(doc))
+    args = ['report', '--courses', str(courses[0]), '--controllers', 'fuzzy', '--seeds', '1']
+    got = {}
+    for name, design in (('plain', []), ('same', ['--design', str(shipped)])):
+        assert main([*args, *design, '--out', str(tmp_path / name)]) == 0
+        got[name] = _metrics(tmp_path / name)
+    assert main([*args, '--design', str(other), '--out', str(tmp_path / 'other')]) == 0
+    assert len(got['plain']) == 1
+    assert got['same'] == got['plain']
+    [(key, plain)] = got['plain'].items()
+    changed = _metrics(tmp_path / 'other')[key]['metrics']
+    assert changed['rms_cross_track_m'] != plain['metrics']['rms_cross_track_m']
+    assert str(other) in (tmp_path / 'other' / 'report.md').read_text()
+    assert 'ran the design' not in (tmp_path / 'plain' / 'report.md').read_text()
+
+
 def _worker_pids() -> list[int]:
     """Ray workers running a run (Ray names a worker's process after its task)."""
     out = subprocess.run(['pgrep', '-f', 'ray::run_files'], capture_output=True, text=True)
