@@ -9,6 +9,7 @@ from agv_follower.perception import (
     LineSample,
     Percept,
     Perception,
+    arc_offset,
     chord_sample,
     goal_point,
 )
@@ -35,6 +36,7 @@ __all__ = [
     'Situation',
     'Steer',
     'SteeringLaw',
+    'arc_offset',
     'chord_sample',
     'dominant',
     'goal_point',

@@ -19,7 +19,15 @@ from agv_common.errors import ConfigError
 from agv_common.kernels import Kernel
 from agv_follower.config import FollowerConfig
 
-__all__ = ['Echo', 'LineSample', 'Percept', 'Perception', 'chord_sample', 'goal_point']
+__all__ = [
+    'Echo',
+    'LineSample',
+    'Percept',
+    'Perception',
+    'arc_offset',
+    'chord_sample',
+    'goal_point',
+]
 
 _ARC_TOLERANCE_M = 0.15  # range noise and the beam's own spread
 
@@ -80,13 +88,37 @@ def compile_arc_kernel() -> None:
 class LineSample(NamedTuple):
     """The line in base_link: the foot of the perpendicular from base_link (x, y; y is the
     distance, > 0 = line to the left), its direction [rad], its curvature [1/m] (> 0 = bending
-    left; NaN = not measured) and the image's stamp [s]."""
+    left; NaN = not measured) and the image's stamp [s]. A chord (``chord_sample``) also gives
+    where along it, from the foot, its first and last window points lie [m]: the arc of that
+    curvature passes through both (NaN: a line with no chord, such as line/pose)."""
 
     x_m: float
     y_m: float
     angle_rad: float
     curvature_1pm: float
     stamp_s: float
+    chord_from_m: float = math.nan
+    chord_to_m: float = math.nan
+
+
+def arc_offset(line: LineSample, along_m: float) -> float:
+    """The line's offset [m] (> 0 = left) from its straight ray at ``along_m`` from the foot:
+    on the circle of its curvature through the chord's two ends, or tangent to the ray at the
+    foot where no chord is known (0 where no curvature is). Beyond the circle's half-turn the
+    offset stays the half-turn's. On a curve the difference matters: on a 12 m arc, with the
+    windows 1.3-2.4 m ahead, a circle tangent at the foot lies 0.5 m beside the line 4 m
+    ahead."""
+    k = line.curvature_1pm
+    if not math.isfinite(k) or k == 0.0:
+        return 0.0
+    r = 1.0 / abs(k)
+    s1, s2 = line.chord_from_m, line.chord_to_m
+    if math.isfinite(s1) and math.isfinite(s2) and abs(s2 - s1) < 2.0 * r:
+        mid, base = 0.5 * (s1 + s2), math.sqrt(r * r - 0.25 * (s2 - s1) ** 2)
+    else:
+        mid, base = 0.0, r
+    u = min(abs(along_m - mid), r)
+    return (base - math.sqrt(r * r - u * u)) * (1.0 if k > 0.0 else -1.0)
 
 
 class Echo(NamedTuple):
@@ -142,7 +174,15 @@ def chord_sample(points: list[tuple[float, float]], stamp_s: float) -> LineSampl
         if a > 1e-6 and b > 1e-6:
             cross = (xm - x0) * (y1 - y0) - (ym - y0) * (x1 - x0)
             kappa = 2.0 * cross / (a * b * length)  # > 0: the middle lies right of the chord
-    return LineSample(-dist * dy, dist * dx, math.atan2(dy, dx), kappa, stamp_s)
+    return LineSample(
+        -dist * dy,
+        dist * dx,
+        math.atan2(dy, dx),
+        kappa,
+        stamp_s,
+        x0 * dx + y0 * dy,  # along the chord from its foot (foot . direction = 0)
+        x1 * dx + y1 * dy,
+    )
 
 
 def goal_point(line: LineSample, lookahead_m: float) -> tuple[float, float]:

@@ -18,6 +18,7 @@ from agv_follower import (
     Recovery,
     Situation,
     Steer,
+    arc_offset,
     chord_sample,
     dominant,
     memberships,
@@ -82,6 +83,27 @@ def test_chord_sample_is_the_line_through_the_end_points_with_the_circle_curvatu
     assert (two.x_m, two.y_m) == pytest.approx((0.5, -0.5))
     assert chord_sample([(1.0, 0.0)], 0.0) is None
     assert chord_sample([(1.0, 0.0), (1.0, 0.0)], 0.0) is None
+
+
+def test_arc_offset_is_the_circle_of_the_chords_curvature_through_its_two_ends() -> None:
+    for r in (12.0, -5.0):  # bending left, then right
+
+        def on(a: float, r: float = r) -> tuple[float, float]:
+            """The point arc length a along a circle tangent to x at base_link."""
+            return abs(r) * math.sin(a / abs(r)), r * (1.0 - math.cos(a / abs(r)))
+
+        line = chord_sample([on(1.27), on(1.73), on(2.41)], 0.0)
+        assert line is not None
+        c, s = math.cos(line.angle_rad), math.sin(line.angle_rad)
+        ends = [(x - line.x_m) * c + (y - line.y_m) * s for x, y in (on(1.27), on(2.41))]
+        assert (line.chord_from_m, line.chord_to_m) == pytest.approx(ends)
+        for a in (0.0, 1.5, 4.0, 6.0):  # behind, between and beyond the windows
+            dx, dy = on(a)[0] - line.x_m, on(a)[1] - line.y_m
+            assert -dx * s + dy * c == pytest.approx(arc_offset(line, dx * c + dy * s), abs=1e-9)
+    tangent = LineSample(0.0, 0.0, 0.0, 0.1, 0.0)  # no chord (line/pose): tangent at the foot
+    assert arc_offset(tangent, 3.0) == pytest.approx(10.0 - math.sqrt(100.0 - 9.0))
+    assert arc_offset(tangent, 30.0) == pytest.approx(10.0)  # beyond the half-turn: held there
+    assert arc_offset(tangent._replace(curvature_1pm=math.nan), 3.0) == 0.0
 
 
 def test_perception_counts_bad_input_and_judges_freshness() -> None:

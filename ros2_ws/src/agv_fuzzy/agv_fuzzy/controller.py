@@ -8,7 +8,9 @@ weighs the engines by those grades:
 
 - path curvature and speed = (1 - curve) x line_following + curve x sharp_curve;
 - the error is the line's offset at a look-ahead that may change with the line's curvature
-  (``scheduled_lookahead``; shipped as one look-ahead);
+  (``scheduled_lookahead``; shipped as one look-ahead), on the circle the three windows measure
+  where its curvature is that of a curve, not of a corner's kink (``arc_kappa_low_1pm``,
+  ``arc_kappa_high_1pm``), else on the chord;
 - obstacles are placed in the line's frame (travel along it, offset from it) from the sonar
   echoes (agv_follower.sightings), each from where its sonar was when it heard it (its stamp):
   an echo within ``shift_latch_m`` of the body front joins, once, the obstacle it gates to
@@ -48,6 +50,7 @@ from agv_follower import (
     Memberships,
     Percept,
     Steer,
+    arc_offset,
     goal_point,
     ramp,
 )
@@ -101,6 +104,22 @@ class ControllerConfig(FollowerConfig):
         'from this |curvature| of the line on the look-ahead is lookahead_tight_m [1/m]',
         0.0,
         2.0,
+        live=True,
+    )
+    arc_kappa_low_1pm: float = param(
+        0.3,
+        'up to this |curvature| the error is taken on the arc the three windows measure; '
+        'between it and arc_kappa_high_1pm, less and less; the chord alone from there (the '
+        "chords read a corner's kink as a tight curve) [1/m]",
+        0.0,
+        5.0,
+        live=True,
+    )
+    arc_kappa_high_1pm: float = param(
+        0.45,
+        'from this |curvature| of the line on, the error is taken on its chord alone [1/m]',
+        0.0,
+        5.0,
         live=True,
     )
     max_shift_m: float = param(
@@ -193,14 +212,21 @@ def load_engines(cfg: ControllerConfig) -> tuple[Engine, Engine, Engine]:
     return engines[0], engines[1], engines[2]
 
 
-def lookahead_offset(line: LineSample, shift_m: float, lookahead_m: float) -> float:
+def lookahead_offset(
+    line: LineSample, shift_m: float, lookahead_m: float, arc_weight: float = 1.0
+) -> float:
     """The error: the lateral offset [m] (> 0 = left) of the point of the line, moved
     ``shift_m`` to its left, that lies ``lookahead_m`` from base_link ahead along it (pure
-    pursuit's goal point); the paper's ``distance + lookahead x angle`` is its first-order form.
-    Where the line is farther than the look-ahead, its nearest point."""
+    pursuit's goal point), taken on the line's arc where the tracker measures its curvature
+    (``arc_offset``; measured on `s_curve`: the chord alone reads 0.015 m too far in on its
+    7 m arcs, and the cart held 0.022 m inside them), weighed by ``arc_weight`` (0: the
+    chord's); the paper's ``distance + lookahead x angle`` is its first-order form. Where the
+    line is farther than the look-ahead, its nearest point."""
     ux, uy = math.cos(line.angle_rad), math.sin(line.angle_rad)
     moved = line._replace(x_m=line.x_m - shift_m * uy, y_m=line.y_m + shift_m * ux)
-    return goal_point(moved, lookahead_m)[1]
+    gx, gy = goal_point(moved, lookahead_m)
+    along = (gx - moved.x_m) * ux + (gy - moved.y_m) * uy
+    return gy + arc_weight * arc_offset(line, along) * ux
 
 
 def scheduled_lookahead(cfg: ControllerConfig, curvature_1pm: float) -> float:
@@ -422,7 +448,9 @@ class FuzzyLaw:
         kappa = self._curvature(line, p, speed_mps)
         lookahead = scheduled_lookahead(self.cfg, kappa)
         shift, f_obs, ok_o = self._obstacle_shift(line, p, speed_mps, dt_s, lookahead)
-        error = lookahead_offset(line, shift, lookahead)
+        cfg = self.cfg
+        trust = 1.0 - ramp(abs(kappa), cfg.arc_kappa_low_1pm, cfg.arc_kappa_high_1pm)
+        error = lookahead_offset(line, shift, lookahead, trust)
         out = ('path_curvature', 'speed')
         lo, hi = self._kappa_bounds
         kappa_in = min(hi, max(lo, kappa))  # the engine's universe

@@ -38,6 +38,8 @@ fuzzy_controller:
     lookahead_tight_m: 1.5        # the look-ahead on tight curves (python -m agv_fuzzy.design sets these)
     lookahead_kappa_low_1pm: 0.15 # up to this |curvature| the look-ahead is lookahead_m
     lookahead_kappa_high_1pm: 0.3 # from this on it is lookahead_tight_m
+    arc_kappa_low_1pm: 0.3        # the error on the windows' arc up to this |curvature|,
+    arc_kappa_high_1pm: 0.45      # on the chord alone from this (a corner's kink reads tight)
     obstacle_corridor_m: 0.6  # echoes farther beside the body ask for no shift
     max_shift_m: 0.6          # a body 1.2 m wide stays 0.3 m inside a 1.5 m lane
     shift_latch_m: 3.5        # nearer echoes place obstacles, held (once confirmed) until passed

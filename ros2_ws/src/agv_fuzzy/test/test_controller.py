@@ -13,7 +13,7 @@ import yaml
 
 from agv_common.config import params_file_view
 from agv_common.errors import ConfigError
-from agv_follower import Follower, LineSample, Memberships, Percept, Situation
+from agv_follower import Follower, LineSample, Memberships, Percept, Situation, chord_sample
 from agv_follower.perception import Echo
 from agv_fuzzy.controller import (
     ControllerConfig,
@@ -108,17 +108,39 @@ def test_the_lookahead_shortens_on_tight_curves_only_where_the_schedule_says() -
     assert law._kappa_bounds[1] < 0.5
     line = LineSample(0.0, 0.0, 0.2, 0.5, 0.0)  # at an angle: the offset grows with look-ahead
     s = law.steer(line, _percept(), Memberships(0.0, 0.0), 1.0, 0.05)
-    assert s.error_m == pytest.approx(lookahead_offset(line, 0.0, 1.2))
+    assert s.error_m == pytest.approx(lookahead_offset(line, 0.0, 1.2, 0.0))  # a kink: chord
+
+
+def test_the_error_is_taken_on_the_arc_the_windows_measure_and_on_the_chord_at_a_kink() -> None:
+    r = 7.0  # s_curve's arcs, and its windows 1.27-2.41 m ahead
+
+    def on(a: float) -> tuple[float, float]:
+        return r * math.sin(a / r), r * (1.0 - math.cos(a / r))
+
+    line = chord_sample([on(1.27), on(1.73), on(2.41)], 0.0)
+    assert line is not None
+    on_circle = 1.5**2 / (2.0 * r)  # the offset of the circle's point 1.5 m from base_link
+    assert lookahead_offset(line, 0.0, 1.5) == pytest.approx(on_circle, abs=1e-3)
+    chord = lookahead_offset(line, 0.0, 1.5, 0.0)
+    assert chord - on_circle == pytest.approx(0.015, abs=0.002)  # the chord reads it farther in
+    law, p, m = _law(), _percept(), Memberships(0.0, 0.0)
+    assert law.steer(line, p, m, 1.0, 0.05).error_m == pytest.approx(on_circle, abs=1e-3)
+    cfg = law.cfg  # between arc_kappa_low_1pm and arc_kappa_high_1pm, from one to the other
+    mid = line._replace(curvature_1pm=0.5 * (cfg.arc_kappa_low_1pm + cfg.arc_kappa_high_1pm))
+    half = 0.5 * (lookahead_offset(mid, 0.0, 1.5) + lookahead_offset(mid, 0.0, 1.5, 0.0))
+    assert law.steer(mid, p, m, 1.0, 0.05).error_m == pytest.approx(half)
+    kink = line._replace(curvature_1pm=0.6)  # a corner's chords read a tight curve
+    assert law.steer(kink, p, m, 1.0, 0.05).error_m == pytest.approx(chord)
 
 
 def test_the_curvature_input_is_measured_or_from_the_angle_rate() -> None:
     law = _law()
     p = _percept()._replace(angle_rate_rps=0.1)
     m = Memberships(0.0, 0.0)
-    bent = law.steer(ON_LINE._replace(curvature_1pm=0.1), p, m, 1.0, 0.05)
     assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 1.0) == pytest.approx(0.1)
     assert law._curvature(ON_LINE._replace(curvature_1pm=math.nan), p, 0.1) == 0.0  # too slow
-    assert bent.is_curvature and bent.value >= 0.0
+    bent = law.steer(ON_LINE._replace(curvature_1pm=0.1), p, m, 1.0, 0.05)
+    assert bent.is_curvature and bent.value > 0.0  # the arc ahead bends left
 
 
 def test_the_curve_membership_blends_in_the_sharp_curve_engine() -> None:
