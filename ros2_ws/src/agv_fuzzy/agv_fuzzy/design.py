@@ -4,8 +4,8 @@ The shipped rule files (config/*.rules.yaml) are data an expert edits; this modu
 are *made*, so that the paper's proposal (learn from the runs where the controller fails) can
 tune them: ``scripts/tune`` searches the ``Design`` vector (membership-function positions, the
 consequent tables, the supervisor's class memberships, the look-ahead and how it changes on
-tight curves, how the law plans a pass) and writes the rule files it finds best. Every
-parameter has its bounds here.
+tight curves, up to which curvature the error is on the windows' circle, how the law plans a
+pass) and writes the rule files it finds best. Every parameter has its bounds here.
 
 - **line_following**: ``error`` (line distance + lookahead x angle, shifted by the obstacle
   engine's ``shift``) and the line's ``curvature`` to a ``path_curvature`` and a ``speed``
@@ -52,6 +52,8 @@ BOUNDS: dict[str, tuple[float, float, float]] = {
     'lookahead_tight_m': (1.5, 0.5, 3.0),  # the look-ahead on tight curves
     'lookahead_kappa_low': (0.15, 0.0, 0.4),  # |curvature| where it starts to change [1/m]
     'lookahead_kappa_width': (0.15, 0.02, 0.5),  # ... and where it is lookahead_tight_m: + this
+    'arc_kappa_low': (0.3, 0.0, 1.0),  # the error on the windows' circle up to this [1/m]
+    'arc_kappa_width': (0.15, 0.02, 1.0),  # ... on the chord alone from low + this
     # line_following
     'error_1': (0.15, 0.03, 0.5),  # error set peaks: e1, e1+e2, e1+e2+e3 [m]
     'error_2': (0.15, 0.03, 0.5),
@@ -144,6 +146,8 @@ class Design:
             'lookahead_kappa_high_1pm': round(
                 v['lookahead_kappa_low'] + v['lookahead_kappa_width'], 4
             ),
+            'arc_kappa_low_1pm': round(v['arc_kappa_low'], 4),
+            'arc_kappa_high_1pm': round(v['arc_kappa_low'] + v['arc_kappa_width'], 4),
         }
 
 

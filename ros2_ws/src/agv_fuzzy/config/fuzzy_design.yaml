@@ -4,6 +4,8 @@ design:
   lookahead_tight_m: 1.5
   lookahead_kappa_low: 0.15
   lookahead_kappa_width: 0.15
+  arc_kappa_low: 0.3
+  arc_kappa_width: 0.15
   error_1: 0.15
   error_2: 0.15
   error_3: 0.3
