@@ -78,11 +78,11 @@ def _run(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     from agv_eval.report import write_report
-    from agv_eval.sweep import sweep
+    from agv_eval.sweep import RunSetup, sweep
 
     paths = [find_course(c) for c in args.courses] if args.courses else shipped_courses()
     courses = [load_course(p) for p in paths]
-    setups: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {}
+    setups: dict[str, RunSetup] = {}
     notes: list[str] = []
     if args.design:
         from agv_eval.tune import design_setup

@@ -31,12 +31,14 @@ from agv_eval.course import Course
 from agv_eval.errors import EvalError
 from agv_eval.report import run_dir
 
-__all__ = ['FILES_DIR', 'RunSpec', 'run_files', 'run_specs', 'sweep']
+__all__ = ['FILES_DIR', 'RunSetup', 'RunSpec', 'run_files', 'run_specs', 'sweep']
 
 _ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
 FILES_DIR = '{files}'  # in an override value: the directory the spec's ``files`` are put in
+# A controller's RunSpec overrides (JSON) and files: what a run of it takes besides its course.
+RunSetup = tuple[str, tuple[tuple[str, str], ...]]
 
 
 @dataclass(frozen=True)
@@ -162,7 +164,7 @@ def sweep(
     reuse: bool = False,
     run_timeout_s: float | None = None,
     progress: bool = True,
-    setups: Mapping[str, tuple[str, tuple[tuple[str, str], ...]]] | None = None,
+    setups: Mapping[str, RunSetup] | None = None,
 ) -> list[dict[str, Any]]:
     """Every course x controller x seed on Ray; rows are the runs' metrics.json documents, or
     ``{course, controller, seed, error}`` for a run that failed twice. Unavailable controllers

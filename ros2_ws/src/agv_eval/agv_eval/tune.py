@@ -31,7 +31,7 @@ from typing import Any
 from agv_eval.course import find_course, load_course
 from agv_eval.errors import EvalError
 from agv_eval.jsonio import write_atomic
-from agv_eval.sweep import FILES_DIR, RunSpec, _start_ray, run_specs
+from agv_eval.sweep import FILES_DIR, RunSetup, RunSpec, _start_ray, run_specs
 
 __all__ = ['TRAIN', 'VALIDATE', 'design_setup', 'main', 'run_cost']
 
@@ -62,7 +62,7 @@ def run_cost(doc: dict[str, Any]) -> float:
     )
 
 
-def design_setup(design: Any) -> tuple[str, tuple[tuple[str, str], ...]]:
+def design_setup(design: Any) -> RunSetup:
     """What a fuzzy run of ``design`` (an ``agv_fuzzy.design.Design``) takes: the node
     overrides (``RunSpec.overrides``: its parameters, and its rule files as ``rules_dir``) and
     the rule files (``RunSpec.files``)."""

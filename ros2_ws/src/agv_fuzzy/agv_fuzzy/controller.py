@@ -445,10 +445,10 @@ class FuzzyLaw:
     def steer(
         self, line: LineSample, p: Percept, m: Memberships, speed_mps: float, dt_s: float
     ) -> Steer:
-        kappa = self._curvature(line, p, speed_mps)
-        lookahead = scheduled_lookahead(self.cfg, kappa)
-        shift, f_obs, ok_o = self._obstacle_shift(line, p, speed_mps, dt_s, lookahead)
         cfg = self.cfg
+        kappa = self._curvature(line, p, speed_mps)
+        lookahead = scheduled_lookahead(cfg, kappa)
+        shift, f_obs, ok_o = self._obstacle_shift(line, p, speed_mps, dt_s, lookahead)
         trust = 1.0 - ramp(abs(kappa), cfg.arc_kappa_low_1pm, cfg.arc_kappa_high_1pm)
         error = lookahead_offset(line, shift, lookahead, trust)
         out = ('path_curvature', 'speed')
