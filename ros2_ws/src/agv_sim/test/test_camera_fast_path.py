@@ -77,6 +77,22 @@ def test_noise_is_gaussian_with_the_configured_sigma() -> None:
     assert np.array_equal(img, again)
 
 
+def test_noise_is_the_seeded_pcg64_stream_four_pixels_a_word() -> None:
+    """The kernel draws its words itself: the same words random_raw gives, frame after frame
+    (so results do not depend on how the words are drawn), the last partial word included."""
+    shape = (7, 5)  # 35 pixels: 9 words, the last one used for 3
+    a = np.linspace(0.0, 255.0, 35, dtype=np.float32).reshape(shape)
+    b = np.full(shape, 2.0, np.float32)
+    noise = GaussianNoise(6.0, seed=11)
+    raw = np.random.PCG64(11).random_raw(2 * 9)
+    for frame in range(2):
+        words = raw[9 * frame : 9 * (frame + 1)]
+        draws = (words[:, None] >> (16 * np.arange(4, dtype=np.uint64))) & np.uint64(0xFFFF)
+        levels = noise._table[draws.reshape(-1)[:35].astype(np.intp)].reshape(shape)
+        expected = np.clip(np.floor(a + b + levels + np.float32(0.5)), 0, 255).astype(np.uint8)
+        assert np.array_equal(noise.compose(a, b), expected)
+
+
 def test_a_view_with_sky_falls_back_to_per_pixel_rays() -> None:
     r = CameraRenderer(CameraConfig(tilt_deg=10.0), world_from_dict(WORLD))
     assert r._coverage_planar(Pose3D.planar(0.0, 0.0, 0.0)) is None
