@@ -152,6 +152,8 @@ class Percept(NamedTuple):
     # obstacles asks.
     arc_middle: Callable[[Echo], tuple[float, float]] = _on_axis
     now_s: float = math.nan  # the step's instant (node clock) [s]
+    # Every fresh reading (sonar, range [m], stamp [s]), inf = nothing in the cone
+    readings: tuple[tuple[str, float, float], ...] = ()
 
 
 def chord_sample(points: list[tuple[float, float]], stamp_s: float) -> LineSample | None:
@@ -327,9 +329,11 @@ class Perception:
         if blind:
             self.counters['stale_sonar_steps'] += 1
         heard = [math.nan] * len(self._index)  # fresh ranges (inf: nothing in the cone)
+        readings = []
         for name, (range_m, stamp_s) in self._ranges.items():
             if now_s - stamp_s <= cfg.sonar_timeout_s:
                 heard[self._index[name]] = range_m
+                readings.append((name, range_m, stamp_s))
         return Percept(
             line if fresh else None,
             0.0 if fresh else lost_for,
@@ -340,4 +344,5 @@ class Perception:
             blind,
             self._arc_middles(heard),
             now_s,
+            tuple(readings),
         )

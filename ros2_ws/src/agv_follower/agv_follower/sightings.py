@@ -12,6 +12,13 @@ with every echo of one obstacle (Gauss-Newton, a few steps from the last fit), h
 the mean of the arc middles where the echoes alone do not fix it (all heard from straight
 behind).
 
+An echo that no other obstacle explains starts a sighting where its arc's middle is, and on a
+curve or beside a barrel the middle can be far off: a second cluster of one barrel's echoes, a
+metre from the barrel (measured on `extreme` and the chicane). Later readings tell: a beam that
+holds a sighting's centre well inside it and reaches past its near side (or hears nothing) has
+looked through it. ``look_through`` counts those misses since the sighting's last echo; the law
+forgets a sighting at a few.
+
 The frame is the line's: s is the travel [m] at which base_link is abreast of a point, d its
 offset from the line [m] (+ = left); echoes are placed in it through the line as the tracker
 sees it at that step (``to_line_frame``). No ROS; the fit is one compiled loop (numba).
@@ -28,12 +35,16 @@ import numpy as np
 from agv_common.kernels import Kernel
 from agv_follower.perception import LineSample
 
-__all__ = ['Heard', 'Sighting', 'fuse', 'to_line_frame']
+__all__ = ['Heard', 'Sighting', 'fuse', 'look_through', 'to_line_frame']
 
 _PRIOR = 0.15  # weight of the mean of the arc middles against one echo's range residual
 _MAX_HEARD = 40  # echoes a sighting keeps (the latest): enough to fit, bounded work
 _MAX_STEP_M = 0.5  # the most a fit step moves the centre [m]
 _MAX_SIGHTINGS = 32  # obstacles remembered at once (the oldest go first): bounded work
+# A reading looks through a sighting only with its centre in the middle half of the cone, where
+# the beam cannot miss a barrel (the simulated one: 9 rays across 30 degrees, 0.33 m apart at 5 m)
+_INNER_CONE = 0.5
+_RANGE_NOISE = 0.05  # of the range, added to the margin: the sonar's noise and the fit's error
 
 
 class Heard(NamedTuple):
@@ -65,6 +76,7 @@ class Sighting(NamedTuple):
     s_m: float
     d_m: float
     heard: tuple[Heard, ...]
+    misses: int = 0  # readings since its last echo that looked through its place
 
     @classmethod
     def first(cls, h: Heard, radius_m: float) -> Sighting:
@@ -186,3 +198,33 @@ def fuse(
             touched.add(best_i)
     seen = [q.fit(radius_m, half_fov_rad) if i in touched else q for i, q in enumerate(seen)]
     return seen[-_MAX_SIGHTINGS:]
+
+
+def look_through(
+    seen: list[Sighting],
+    sonar: tuple[float, float, float, float],
+    range_m: float,
+    radius_m: float,
+    half_fov_rad: float,
+    reach_m: float,
+    margin_m: float,
+) -> list[Sighting]:
+    """``seen`` with a miss counted on each sighting that one reading looked through: the sonar
+    at (s, d) with its beam's (cos, sin) against the line, ``sonar``; its range (inf: no echo).
+    Only a centre in the middle of the beam, with its near side within ``reach_m``, counts, and
+    only a range beyond that near side by ``margin_m`` and 5 % more."""
+    ms, md, us, ud = sonar
+    cos_inner = math.cos(_INNER_CONE * half_fov_rad)
+    out = []
+    for q in seen:
+        vs, vd = q.s_m - ms, q.d_m - md
+        dist = math.hypot(vs, vd)
+        near = dist - radius_m
+        if (
+            0.0 < near <= reach_m
+            and us * vs + ud * vd >= cos_inner * dist
+            and range_m > near * (1.0 + _RANGE_NOISE) + margin_m
+        ):
+            q = q._replace(misses=q.misses + 1)
+        out.append(q)
+    return out

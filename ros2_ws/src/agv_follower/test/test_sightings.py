@@ -7,7 +7,7 @@ import math
 import pytest
 
 from agv_follower import LineSample
-from agv_follower.sightings import Heard, Sighting, fuse, to_line_frame
+from agv_follower.sightings import Heard, Sighting, fuse, look_through, to_line_frame
 
 HALF_FOV = 0.5 * 0.5236
 RADIUS = 0.3
@@ -48,6 +48,35 @@ def test_an_echo_far_from_every_sighting_is_another_obstacle() -> None:
     assert len(seen) == 2
     assert seen[0] == Sighting.first(a, RADIUS)  # one echo: the arc's middle, a radius deeper
     assert seen[1].d_m > 0.0
+
+
+def test_a_reading_that_reached_past_a_sightings_place_looked_through_it() -> None:
+    ghost = Sighting(9.0, 0.0, ())
+    behind = (6.0, 0.0, 1.0, 0.0)  # a sonar 3 m short of it, its beam on it
+    near = 3.0 - RADIUS
+
+    def misses(sonar: tuple[float, float, float, float], r: float, reach: float = 5.0) -> int:
+        return look_through([ghost], sonar, r, RADIUS, HALF_FOV, reach, 0.3)[0].misses
+
+    # Past its near side by more than the margin and 5 % of the range, or nothing heard: a miss.
+    assert misses(behind, near * 1.05 + 0.31) == 1
+    assert misses(behind, math.inf) == 1
+    # Heard at it, or nearer (something in front of it), or within the margin: none.
+    assert misses(behind, near) == misses(behind, 1.0) == misses(behind, near * 1.05 + 0.29) == 0
+    # Its centre off the middle half of the beam (the cone's edge may miss a barrel), beyond
+    # reach, or behind the sonar: none.
+    for off, counts in ((0.4, 1), (0.6, 0)):
+        a = off * HALF_FOV
+        assert misses((6.0, 0.0, math.cos(a), math.sin(a)), math.inf) == counts
+    assert misses(behind, math.inf, reach=2.0) == 0
+    assert misses((10.0, 0.0, 1.0, 0.0), math.inf) == 0
+    # Misses add up; an echo that joins it again (the refit) starts them over.
+    twice = look_through([ghost._replace(misses=1)], behind, math.inf, RADIUS, HALF_FOV, 5.0, 0.3)
+    assert twice[0].misses == 2
+    barrel = Sighting.first(_echo((9.0, 0.0), (6.0, 0.0), 0.0), RADIUS)
+    again = fuse([barrel._replace(misses=1)], [_echo((9.0, 0.0), (6.2, 0.0), 0.0)], 0.6, RADIUS,
+                 HALF_FOV)  # fmt: skip
+    assert len(again) == 1 and again[0].misses == 0
 
 
 def test_a_point_of_base_link_in_the_line_frame() -> None:

@@ -16,8 +16,10 @@ weighs the engines by those grades:
   an echo within ``shift_latch_m`` of the body front joins, once, the obstacle it gates to
   (``sighting_gate_m``), whose centre is refitted to all its echoes and remembered until the
   body is past it (the sonars do not see beside the body); one heard once counts only while
-  that echo is fresh, until a second confirms it. A farther echo, whose side the sonars and
-  the first frames of a curve still misjudge, counts only while heard. Echoes farther than
+  that echo is fresh, until a second confirms it, and one whose place later readings look
+  through (``forget_misses`` of them since its last echo) is forgotten. A farther echo, whose
+  side the sonars and the first frames of a curve still misjudge, counts only while heard.
+  Echoes farther than
   ``obstacle_corridor_m`` beside the body are beside the way the cart heads (a barrel beyond a
   corner) and place nothing;
 - each obstacle's face, measured from the line (its ``side``) and from the body front
@@ -55,7 +57,14 @@ from agv_follower import (
     ramp,
 )
 from agv_follower.perception import compile_arc_kernel
-from agv_follower.sightings import Heard, Sighting, compile_fit_kernel, fuse, to_line_frame
+from agv_follower.sightings import (
+    Heard,
+    Sighting,
+    compile_fit_kernel,
+    fuse,
+    look_through,
+    to_line_frame,
+)
 from agv_fuzzy.engine import Engine
 from agv_fuzzy.errors import FuzzyError
 from agv_fuzzy.rulebase import load_rulebase
@@ -170,6 +179,27 @@ class ControllerConfig(FollowerConfig):
         'this far after the body rear has passed it [m]',
         0.0,
         5.0,
+    )
+    forget_misses: int = param(
+        2,
+        'a remembered obstacle is forgotten after this many sonar readings since its last echo '
+        'looked through its place (the beam held it and reached past it, or heard nothing); '
+        '0 = never [1]',
+        0,
+        100,
+    )
+    forget_margin_m: float = param(
+        0.3,
+        'a reading looks through an obstacle when it reaches past its near side by this, and '
+        '5 % of the range more [m]',
+        0.0,
+        5.0,
+    )
+    forget_reach_m: float = param(
+        5.0,
+        'only obstacles whose near side is this near a sonar are looked through by it [m]',
+        0.0,
+        20.0,
     )
     rules_dir: str = param('', 'directory of rule files; empty = this package config dir')
     line_rules: str = param('line_following.rules.yaml', 'line-following rule base (.yaml/.fis)')
@@ -307,6 +337,7 @@ class FuzzyLaw:
         # (instant, travel, line) of recent steps: where the sonars were when an echo was heard
         self._poses: deque[tuple[float, float, LineSample]] = deque()
         self._fused: dict[str, tuple[float, Heard]] = {}  # per sonar: its last echo fused
+        self._looked: dict[str, float] = {}  # per sonar: the stamp of its last reading looked at
         compile_arc_kernel()  # while the node starts, not at the first echo
         compile_fit_kernel()
         mounts = zip(cfg.sonar_x_m, cfg.sonar_y_m, cfg.sonar_yaws_rad, strict=False)
@@ -353,6 +384,27 @@ class FuzzyLaw:
                 return travel0 + w * (travel1 - travel0), line0 if w < 0.5 else line1
             t1, travel1, line1 = t0, travel0, line0
         return travel1, line1  # older than every step kept
+
+    def _look_through(self, p: Percept, radius: float) -> None:
+        """Count, once per reading, the remembered obstacles each fresh reading looked through
+        (from where its sonar was at its stamp), and forget those at ``forget_misses``."""
+        cfg = self.cfg
+        seen = self._seen
+        if not seen:
+            return  # a reading is kept for the obstacles heard while it is fresh
+        for name, range_m, stamp in p.readings:
+            if not stamp > self._looked.get(name, -math.inf):
+                continue
+            self._looked[name] = stamp
+            at_travel, at_line = self._pose_at(stamp)
+            mx, my, yaw = self._mounts[name]
+            beam = yaw - at_line.angle_rad
+            sonar = (*to_line_frame(at_line, at_travel, mx, my), math.cos(beam), math.sin(beam))
+            seen = look_through(
+                seen, sonar, range_m, radius, self._half_fov, cfg.forget_reach_m,
+                cfg.forget_margin_m,
+            )  # fmt: skip
+        self._seen = [q for q in seen if q.misses < cfg.forget_misses]
 
     def _obstacle_shift(
         self, line: LineSample, p: Percept, speed_mps: float, dt_s: float, lookahead_m: float
@@ -411,6 +463,8 @@ class FuzzyLaw:
                 far.append(Sighting.first(h, radius))
         if near:
             self._seen = fuse(self._seen, near, cfg.sighting_gate_m, radius, self._half_fov)
+        if cfg.forget_misses > 0:
+            self._look_through(p, radius)
         # An obstacle heard once counts only while that echo is its sonar's fresh one: one
         # echo's place (its arc's middle) can be far off, beyond a corner most (measured on
         # `angular`: a single echo placed a barrel 1.7 m beside the line on it, and the held

@@ -47,6 +47,9 @@ fuzzy_controller:
     shift_ramp_m: 3.0         # the planned offset ramps in and out over this travel
     obstacle_radius_m: 0.3    # obstacles are fitted as circles of this radius
     shift_margin_m: 0.2       # held this far before and after the body is abreast
+    forget_misses: 2          # readings that looked through an obstacle's place forget it
+    forget_margin_m: 0.3      # a reading that far (and 5 %) past its near side looked through
+    forget_reach_m: 5.0       # only this near a sonar
     rules_dir: ''
     line_rules: line_following.rules.yaml
     curve_rules: sharp_curve.rules.yaml

@@ -208,6 +208,29 @@ def test_an_obstacle_heard_once_counts_only_while_that_echo_is_fresh() -> None:
     assert len(law._seen) == 1  # remembered: a second echo would confirm it
 
 
+def test_an_obstacle_whose_place_the_sonars_look_through_is_forgotten() -> None:
+    # Two echoes place a barrel 0.9 m right of the line; then every sonar hears nothing, twice,
+    # and right_front's beam holds that place: nothing is there (an arc's middle far off the
+    # barrel that echoed). It is forgotten, and the pass let go; with forget_misses 0 it is held.
+    m = Memberships(1.0, 0.0)
+    shifts = []
+    for forget in (2, 0):
+        law = FuzzyLaw(dataclasses.replace(ControllerConfig(), forget_misses=forget), *ENGINES)
+        law.steer(ON_LINE, _percept(_echo(2.2, -0.9, 0.0), now=0.0), m, 1.0, 0.05)
+        law.steer(ON_LINE, _percept(_echo(2.15, -0.9, 0.05), now=0.05), m, 1.0, 0.05)
+        assert law.shift_m > 0.3
+        for k in (1, 2):
+            t = 0.05 + 0.05 * k
+            p = _percept(now=t)._replace(readings=tuple((n, math.inf, t) for n in NAMES))
+            law.steer(ON_LINE, p, m, 1.0, 0.05)
+            law.steer(ON_LINE, p._replace(now_s=t + 0.01), m, 1.0, 0.01)  # read once
+            if k == 1:
+                assert len(law._seen) == 1  # one look through it so far
+        shifts.append(law.shift_m)
+        assert len(law._seen) == (0 if forget else 1)
+    assert shifts[0] == 0.0 and shifts[1] > 0.3
+
+
 def test_echoes_after_the_clock_went_back_are_heard() -> None:
     # A looped bag or a restarted simulation: stamps start over below the last one fused.
     m = Memberships(1.0, 0.0)
