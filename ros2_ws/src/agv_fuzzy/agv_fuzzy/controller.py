@@ -19,9 +19,8 @@ weighs the engines by those grades:
   that echo is fresh, until a second confirms it, and one whose place later readings look
   through (``forget_misses`` of them since its last echo) is forgotten. A farther echo, whose
   side the sonars and the first frames of a curve still misjudge, counts only while heard.
-  Echoes farther than
-  ``obstacle_corridor_m`` beside the body are beside the way the cart heads (a barrel beyond a
-  corner) and place nothing;
+  Echoes farther than ``obstacle_corridor_m`` beside the body are beside the way the cart heads
+  (a barrel beyond a corner) and place nothing;
 - each obstacle's face, measured from the line (its ``side``) and from the body front
   (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and a speed
   (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``) is held
