@@ -8,7 +8,7 @@ of a seeded PCG64 stream (``random_raw``, four pixels per 64-bit word) and looks
 one compiled loop (numba) instead of four NumPy temporaries. The loop draws each word itself,
 through the generator's own C function (NumPy's ``bit_generator.ctypes`` interface, passed in as
 an argument so numba still caches the loop): the same stream as ``random_raw``, without its
-array, 0.13 ms a frame less (0.38 ms, against 0.50 ms for ``random_raw`` and the loop).
+array; noise and compose take 0.43 ms a frame, against 0.56 ms with ``random_raw`` (side by side).
 """
 
 from __future__ import annotations
