@@ -384,6 +384,17 @@ class FuzzyLaw:
             t1, travel1, line1 = t0, travel0, line0
         return travel1, line1  # older than every step kept
 
+    def _sonar_at(
+        self, name: str, stamp_s: float
+    ) -> tuple[float, LineSample, tuple[float, float, float, float]]:
+        """(travel, line, sonar) when sonar ``name`` heard at ``stamp_s``: the sonar's (s, d) in
+        the line frame and its beam's (cos, sin) against the line (``Heard``'s first four)."""
+        at_travel, at_line = self._pose_at(stamp_s)
+        mx, my, yaw = self._mounts[name]
+        beam = yaw - at_line.angle_rad
+        at = to_line_frame(at_line, at_travel, mx, my)
+        return at_travel, at_line, (at[0], at[1], math.cos(beam), math.sin(beam))
+
     def _look_through(self, p: Percept, radius: float) -> None:
         """Count, once per reading, the remembered obstacles each fresh reading looked through
         (from where its sonar was at its stamp), and forget those at ``forget_misses``."""
@@ -395,10 +406,7 @@ class FuzzyLaw:
             if not stamp > self._looked.get(name, -math.inf):
                 continue
             self._looked[name] = stamp
-            at_travel, at_line = self._pose_at(stamp)
-            mx, my, yaw = self._mounts[name]
-            beam = yaw - at_line.angle_rad
-            sonar = (*to_line_frame(at_line, at_travel, mx, my), math.cos(beam), math.sin(beam))
+            sonar = self._sonar_at(name, stamp)[2]
             seen = look_through(
                 seen, sonar, range_m, radius, self._half_fov, cfg.forget_reach_m,
                 cfg.forget_margin_m,
@@ -445,15 +453,8 @@ class FuzzyLaw:
             # Once, and from where the sonar was when it heard it: joined again at every step
             # it stays fresh, it was placed up to 0.5 m further on (1.2 m/s, 0.4 s between a
             # sonar's firings); its stamp also takes off the step and the serial line's delay.
-            at_travel, at_line = self._pose_at(e.stamp_s)
-            mx, my, yaw = self._mounts[e.name]
-            h = Heard(
-                *to_line_frame(at_line, at_travel, mx, my),
-                math.cos(yaw - at_line.angle_rad),
-                math.sin(yaw - at_line.angle_rad),
-                e.range_m,
-                *to_line_frame(at_line, at_travel, ex, ey),
-            )
+            at_travel, at_line, sonar = self._sonar_at(e.name, e.stamp_s)
+            h = Heard(*sonar, e.range_m, *to_line_frame(at_line, at_travel, ex, ey))
             if latched:
                 near.append(h)
                 current.add(h)
