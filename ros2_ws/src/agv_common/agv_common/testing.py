@@ -13,6 +13,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
+from agv_common.domains import TEST_DOMAINS, lock_dir, try_lock
 from agv_common.ros import make_executor
 
 
@@ -44,11 +45,30 @@ class Graph:
         return True
 
 
+_HELD: list[int] = []  # the descriptor holding this process's domain, kept for its life
+
+
 def isolate_dds() -> None:
     """Keep this test process off every other one: discovery on this host only, and a domain of
-    its own unless the caller chose one (concurrent runs on one machine never hear each other)."""
+    its own, leased from 1-100 for the process's life, unless the caller chose one. A domain
+    another test process leased and this one inherited (pytest-xdist's workers inherit the
+    controller's environment) is not a choice: each worker leases its own."""
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    mine = str(os.getpid())
+    owner = os.environ.get('AGV_TEST_DOMAIN_PID')
+    if 'ROS_DOMAIN_ID' in os.environ and owner in (None, mine):
+        return  # the caller's choice, or leased here already
+    where = lock_dir()
+    for domain in TEST_DOMAINS:
+        fd = try_lock(domain, where)
+        if fd is not None:
+            _HELD.append(fd)
+            os.environ['ROS_DOMAIN_ID'] = str(domain)
+            os.environ['AGV_TEST_DOMAIN_PID'] = mine
+            return
+    first, last = TEST_DOMAINS.start, TEST_DOMAINS.stop - 1
+    msg = f'every DDS domain {first}-{last} is leased (locks in {where})'
+    raise RuntimeError(msg)
 
 
 @contextmanager
