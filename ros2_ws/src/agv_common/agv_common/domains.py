@@ -14,7 +14,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ['TEST_DOMAINS', 'lock_dir', 'try_lock']
+__all__ = ['TEST_DOMAINS', 'first_free', 'lock_dir']
 
 TEST_DOMAINS = range(1, 101)
 
@@ -27,12 +27,15 @@ def lock_dir() -> Path:
     return path
 
 
-def try_lock(domain: int, where: Path) -> int | None:
-    """A descriptor holding ``domain``'s lock (closing it lets go), or None if it is held."""
-    fd = os.open(where / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
-        return None
-    return fd
+def first_free(domains: range, where: Path) -> tuple[int, int] | None:
+    """(domain, descriptor holding its lock) for the first of ``domains`` nobody holds, or
+    None. Closing the descriptor lets the domain go."""
+    for domain in domains:
+        fd = os.open(where / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        return domain, fd
+    return None

@@ -13,7 +13,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
-from agv_common.domains import TEST_DOMAINS, lock_dir, try_lock
+from agv_common.domains import TEST_DOMAINS, first_free, lock_dir
 from agv_common.ros import make_executor
 
 
@@ -45,30 +45,25 @@ class Graph:
         return True
 
 
-_HELD: list[int] = []  # the descriptor holding this process's domain, kept for its life
-
-
 def isolate_dds() -> None:
     """Keep this test process off every other one: discovery on this host only, and a domain of
-    its own, leased from 1-100 for the process's life, unless the caller chose one. A domain
-    another test process leased and this one inherited (pytest-xdist's workers inherit the
-    controller's environment) is not a choice: each worker leases its own."""
+    its own, leased from 1-100 for the process's life (its lock's descriptor is never closed),
+    unless the caller chose one. A domain another test process leased and this one inherited
+    (pytest-xdist's workers inherit the controller's environment) is not a choice: each worker
+    leases its own."""
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     mine = str(os.getpid())
     owner = os.environ.get('AGV_TEST_DOMAIN_PID')
     if 'ROS_DOMAIN_ID' in os.environ and owner in (None, mine):
         return  # the caller's choice, or leased here already
     where = lock_dir()
-    for domain in TEST_DOMAINS:
-        fd = try_lock(domain, where)
-        if fd is not None:
-            _HELD.append(fd)
-            os.environ['ROS_DOMAIN_ID'] = str(domain)
-            os.environ['AGV_TEST_DOMAIN_PID'] = mine
-            return
-    first, last = TEST_DOMAINS.start, TEST_DOMAINS.stop - 1
-    msg = f'every DDS domain {first}-{last} is leased (locks in {where})'
-    raise RuntimeError(msg)
+    lease = first_free(TEST_DOMAINS, where)
+    if lease is None:
+        first, last = TEST_DOMAINS.start, TEST_DOMAINS.stop - 1
+        msg = f'every DDS domain {first}-{last} is leased (locks in {where})'
+        raise RuntimeError(msg)
+    os.environ['ROS_DOMAIN_ID'] = str(lease[0])
+    os.environ['AGV_TEST_DOMAIN_PID'] = mine
 
 
 @contextmanager

@@ -1,5 +1,6 @@
 """DDS domains for concurrent runs on one machine: a run leases one of 101-232 through a lock
-file (agv_common.domains) for as long as it runs; tests and the scripts pick 1-100."""
+file (agv_common.domains) for as long as it runs; test processes lease one of 1-100 for their
+life (agv_common.testing), and the scripts pick one of 1-100."""
 
 from __future__ import annotations
 
@@ -7,10 +8,10 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from agv_common.domains import lock_dir, try_lock
+from agv_common.domains import first_free, lock_dir
 from agv_eval.errors import RunError
 
-__all__ = ['DOMAINS', 'lease_domain', 'lock_dir']
+__all__ = ['DOMAINS', 'lease_domain']
 
 DOMAINS = range(101, 233)
 
@@ -19,14 +20,12 @@ DOMAINS = range(101, 233)
 def lease_domain(domains: range = DOMAINS) -> Iterator[int]:
     """The first free domain of ``domains``, held until the block ends."""
     where = lock_dir()
-    for domain in domains:
-        fd = try_lock(domain, where)
-        if fd is None:
-            continue
-        try:
-            yield domain
-        finally:
-            os.close(fd)  # closing the descriptor releases the lock
-        return
-    msg = f'every DDS domain {domains.start}-{domains.stop - 1} is leased (locks in {where})'
-    raise RunError(msg)
+    lease = first_free(domains, where)
+    if lease is None:
+        msg = f'every DDS domain {domains.start}-{domains.stop - 1} is leased (locks in {where})'
+        raise RunError(msg)
+    domain, fd = lease
+    try:
+        yield domain
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
