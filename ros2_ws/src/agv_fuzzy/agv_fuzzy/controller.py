@@ -23,7 +23,8 @@ weighs the engines by those grades:
   (a barrel beyond a corner) and place nothing;
 - each obstacle's face, measured from the line (its ``side``) and from the body front
   (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and a speed
-  (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``) is held
+  (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``, and away
+  from the side the face is on) is held
   while the body is abreast of the obstacle (and ``shift_margin_m`` either side); the plan
   ramps into and out of it over ``shift_ramp_m`` and goes straight from one obstacle's shift to
   the next (a chicane), and the followed line is shifted by the plan at the look-ahead point.
@@ -487,10 +488,15 @@ class FuzzyLaw:
         i_shift, i_speed = self._obstacle_outs
         passes = [
             Pass(s - half, s + 2.0 * radius + half, float(shift))
-            for (s, _), shift in zip(faces, res.outputs[:, i_shift], strict=True)
+            for (s, d), shift in zip(faces, res.outputs[:, i_shift], strict=True)
             # A shift beyond max_shift_m cannot pass this way (the braking law stops the cart
-            # if no way is left); nor does a shift of (almost) nothing.
-            if 0.01 < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M
+            # if no way is left); nor does a shift of (almost) nothing, nor one toward the side
+            # the face is on: it would drive into the obstacle. The engine blends passing left
+            # of a face on the line with passing right of one just left of it, and between
+            # them asks for a small shift to the left (+0.35 m for a face 0.1 m left of the
+            # line); a fit that drifts there, a barrel inside a curve placed near the line
+            # first, would steer the cart at the barrel (measured on the chicane).
+            if 0.01 < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M and shift * d <= 0.0
         ]
         shift = planned_shift(passes, travel + lookahead_m, cfg.shift_ramp_m)
         self.shift_m = max(-cfg.max_shift_m, min(cfg.max_shift_m, shift))

@@ -273,6 +273,18 @@ def test_a_shift_that_cannot_be_made_is_not_asked_for() -> None:
     assert law.shift_m == 0.0
 
 
+def test_no_shift_drives_toward_the_side_the_face_is_on() -> None:
+    # A barrel centred 0.4 m left of the line, its face 0.1 m left of it: between passing left
+    # of a face on the line and right of one farther left, the engine asks for a small shift
+    # left, into the barrel. No pass is planned (neither side has room: the braking law stops).
+    assert ENGINES[2].evaluate({'side': 0.1, 'ahead': 1.0}).outputs['shift'] > 0.1
+    law = _law()
+    law.steer(ON_LINE, _percept(_echo(2.2, 0.4)), Memberships(1.0, 0.0), 1.0, 0.05)
+    (sighting,) = law._seen
+    assert sighting.face(law.cfg.obstacle_radius_m)[1] == pytest.approx(0.1, abs=0.05)
+    assert law.shift_m == 0.0
+
+
 def test_a_barrel_in_the_path_stops_the_cart_at_the_stop_distance() -> None:
     f = _follower(max_accel_mps2=10.0)
     _drive(f, 0.0, 1.0, 0.0)
