@@ -24,10 +24,10 @@ weighs the engines by those grades:
 - each obstacle's face, measured from the line (its ``side``) and from the body front
   (``ahead``), asks the obstacle engine for a ``shift`` of the followed line and a speed
   (weighed in by the obstacle membership). A feasible shift (within ``max_shift_m``, and away
-  from the side the face is on) is held
-  while the body is abreast of the obstacle (and ``shift_margin_m`` either side); the plan
-  ramps into and out of it over ``shift_ramp_m`` and goes straight from one obstacle's shift to
-  the next (a chicane), and the followed line is shifted by the plan at the look-ahead point.
+  from the side the face is on) is held while the body is abreast of the obstacle (and
+  ``shift_margin_m`` either side); the plan ramps into and out of it over ``shift_ramp_m`` and
+  goes straight from one obstacle's shift to the next (a chicane), and the followed line is
+  shifted by the plan at the look-ahead point.
 
 The engines answer a path curvature, so the yaw rate is speed x curvature and the path does not
 change when the shared speed law (agv_follower.speed) slows the cart. Nothing raises at run
