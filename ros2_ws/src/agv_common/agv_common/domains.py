@@ -14,7 +14,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ['TEST_DOMAINS', 'first_free', 'lock_dir']
+__all__ = ['TEST_DOMAINS', 'DomainsLeasedError', 'lease', 'lock_dir']
 
 TEST_DOMAINS = range(1, 101)
 
@@ -27,9 +27,15 @@ def lock_dir() -> Path:
     return path
 
 
-def first_free(domains: range, where: Path) -> tuple[int, int] | None:
-    """(domain, descriptor holding its lock) for the first of ``domains`` nobody holds, or
-    None. Closing the descriptor lets the domain go."""
+class DomainsLeasedError(RuntimeError):
+    """Every domain of the range asked for is held by another process."""
+
+
+def lease(domains: range) -> tuple[int, int]:
+    """(domain, descriptor holding its lock) for the first of ``domains`` nobody holds; closing
+    the descriptor lets the domain go. DomainsLeasedError, naming the lock directory, if none is
+    free."""
+    where = lock_dir()
     for domain in domains:
         fd = os.open(where / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -38,4 +44,5 @@ def first_free(domains: range, where: Path) -> tuple[int, int] | None:
             os.close(fd)
             continue
         return domain, fd
-    return None
+    msg = f'every DDS domain {domains.start}-{domains.stop - 1} is leased (locks in {where})'
+    raise DomainsLeasedError(msg)

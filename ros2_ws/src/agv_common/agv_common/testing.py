@@ -13,7 +13,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
-from agv_common.domains import TEST_DOMAINS, first_free, lock_dir
+from agv_common.domains import TEST_DOMAINS, lease
 from agv_common.ros import make_executor
 
 
@@ -56,13 +56,8 @@ def isolate_dds() -> None:
     owner = os.environ.get('AGV_TEST_DOMAIN_PID')
     if 'ROS_DOMAIN_ID' in os.environ and owner in (None, mine):
         return  # the caller's choice, or leased here already
-    where = lock_dir()
-    lease = first_free(TEST_DOMAINS, where)
-    if lease is None:
-        first, last = TEST_DOMAINS.start, TEST_DOMAINS.stop - 1
-        msg = f'every DDS domain {first}-{last} is leased (locks in {where})'
-        raise RuntimeError(msg)
-    os.environ['ROS_DOMAIN_ID'] = str(lease[0])
+    domain, _fd = lease(TEST_DOMAINS)  # held until the process ends
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['AGV_TEST_DOMAIN_PID'] = mine
 
 

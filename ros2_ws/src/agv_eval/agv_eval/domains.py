@@ -8,7 +8,7 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from agv_common.domains import first_free, lock_dir
+from agv_common.domains import DomainsLeasedError, lease
 from agv_eval.errors import RunError
 
 __all__ = ['DOMAINS', 'lease_domain']
@@ -19,12 +19,10 @@ DOMAINS = range(101, 233)
 @contextmanager
 def lease_domain(domains: range = DOMAINS) -> Iterator[int]:
     """The first free domain of ``domains``, held until the block ends."""
-    where = lock_dir()
-    lease = first_free(domains, where)
-    if lease is None:
-        msg = f'every DDS domain {domains.start}-{domains.stop - 1} is leased (locks in {where})'
-        raise RunError(msg)
-    domain, fd = lease
+    try:
+        domain, fd = lease(domains)
+    except DomainsLeasedError as err:
+        raise RunError(str(err)) from err
     try:
         yield domain
     finally:

@@ -493,9 +493,9 @@ class FuzzyLaw:
             # if no way is left); nor does a shift of (almost) nothing, nor one toward the side
             # the face is on: it would drive into the obstacle. The engine blends passing left
             # of a face on the line with passing right of one just left of it, and between
-            # them asks for a small shift to the left (+0.35 m for a face 0.1 m left of the
-            # line); a fit that drifts there, a barrel inside a curve placed near the line
-            # first, would steer the cart at the barrel (measured on the chicane).
+            # them asks for a small shift to the left (+0.34 m for a face 0.1 m left of the
+            # line, 1 m ahead); a fit that drifts there, a barrel inside a curve placed near
+            # the line first, would steer the cart at the barrel (measured on the chicane).
             if 0.01 < abs(shift) <= cfg.max_shift_m + _SHIFT_SLACK_M and shift * d <= 0.0
         ]
         shift = planned_shift(passes, travel + lookahead_m, cfg.shift_ramp_m)
